@@ -1,0 +1,212 @@
+"""The badminton task: N batched worlds of the humanoid hitting scheduled targets (rsl-rl VecEnv).
+
+The class only orders the step; the pieces live in ``mdp/`` (state, targets, observations,
+terminations, randomisation) and ``rewards/``. One control step (0.02 s):
+
+1. check the actions, ``ctrl = home + action_scale * action``; pushes (when due);
+2. ``decimation`` physics steps on the device (one CUDA graph on a GPU);
+3. counters (episode step, foot air/contact timers) advance, then the typed state is read;
+4. rewards (``RewardManager``, weights from the stage config); hit metrics at the instants;
+5. the hit schedule advances; falls / invalid physics terminate, the schedule's end times out;
+6. finished worlds reset themselves (fresh spawn, schedule, randomised parameters);
+7. observations: ``policy`` (actor, with history and, when the stage says so, noise) and
+   ``critic`` (privileged, noise-free).
+"""
+
+from __future__ import annotations
+
+import time
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from badminton_rl.envs.config import EnvConfig
+from badminton_rl.envs.datasets import load_or_generate
+from badminton_rl.envs.hitlog import HitLog
+from badminton_rl.math3d import quat_from_yaw
+from badminton_rl.mdp import observations as obs_mod
+from badminton_rl.mdp.randomization import DomainRandomizer
+from badminton_rl.mdp.robot_view import RobotView
+from badminton_rl.mdp.state import MdpState
+from badminton_rl.mdp.targets import TargetSchedule
+from badminton_rl.mdp.terminations import fallen
+from badminton_rl.mdp.timers import FeetTimers
+from badminton_rl.rewards import build_stage
+from badminton_rl.sim.simulator import BatchedSim
+
+OBS_GROUPS = {"actor": ["policy"], "critic": ["critic"]}
+
+
+class BadmintonEnv(VecEnv):
+    def __init__(self, cfg: EnvConfig):
+        self.cfg = cfg
+        self.num_envs = cfg.num_envs
+        stage = cfg.stage or {}
+        self.randomize = bool(stage.get("domain_rand", False))
+        self.obs_noise = bool(stage.get("obs_noise", False))
+        if self.randomize:
+            fields = set(cfg.sim.randomize_fields) | set(cfg.domain_rand.model_fields())
+            cfg.sim.randomize_fields = sorted(fields)
+        self.sim = BatchedSim(cfg.sim)
+        self.device = self.sim.torch_device
+        dev, n = self.device, self.num_envs
+        self.gen = torch.Generator(device=dev)
+        self.gen.manual_seed(int(cfg.seed))
+
+        self.view = RobotView(self.sim, cfg.robot)
+        self.info = self.view.info
+        self.num_actions = len(self.info.joint_names)
+        self.dt = self.sim.cfg.control_dt
+        self.dataset = load_or_generate(cfg.dataset)
+        self.schedule = TargetSchedule(self.dataset, n, self.dt, cfg.schedule, dev,
+                                       need_flights=cfg.obs.variant == "prediction_free")
+        self.timers = FeetTimers(n, 2, self.dt, dev)
+        self.obs = obs_mod.ObservationBuilder(cfg.obs, n, dev)
+        self.rewards, self.curriculum = build_stage(stage, n, dev, self.dt)
+        self.rand = DomainRandomizer(self.sim, cfg.domain_rand, cfg.robot.base_body,
+                                     self.view.dadr, enabled=self.randomize)
+        self.hitlog = HitLog(n, dev)
+
+        self.actions = torch.zeros(n, self.num_actions, device=dev)
+        self.prev_actions = torch.zeros_like(self.actions)
+        self.joint_vel_prev = torch.zeros_like(self.actions)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        max_flight = int(self.schedule.flight_steps.max().item())
+        delay = int(round(cfg.schedule.start_delay_s[1] / self.dt))
+        self.max_episode_length = (delay + cfg.schedule.num_targets * max_flight
+                                   + self.schedule.recovery_steps)
+        self.iteration = 0
+        self._steps_since_flush = 0
+        self._flush_wall = time.perf_counter()
+        self._reset(torch.ones(n, dtype=torch.bool, device=dev))
+        self._state = self._read_state()
+        self._obs = self._observe(self._state, torch.ones(n, dtype=torch.bool, device=dev))
+
+    # ------------------------------------------------------------------ VecEnv API
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor):
+        self._check_actions(actions)
+        self.prev_actions.copy_(self.actions)
+        self.actions.copy_(actions.clamp(-self.cfg.clip_actions, self.cfg.clip_actions))
+        self.joint_vel_prev.copy_(self._state.robot.joint_vel)
+        self.sim.ctrl[:, self.view.act_ids] = (self.info.default_joint_pos
+                                               + self.cfg.action_scale * self.actions)
+        self.rand.push(self.episode_length_buf, self.gen)
+        self.sim.step()
+        self.episode_length_buf += 1
+
+        self.timers.update(self.view.contact_forces() > self.cfg.robot.contact_threshold,
+                           torch.stack([p[:, 2] for p in self.view.s_feet_pos], dim=1))
+        state = self._read_state()
+        invalid = self.sim.invalid_worlds()
+        reward = torch.nan_to_num(self.rewards.compute(state), nan=0.0, posinf=0.0, neginf=0.0)
+        reward = torch.where(invalid, 0.0, reward)
+        self.hitlog.record(state, self.dt)
+        self.schedule.advance(state.target.hit_now)
+
+        fell = fallen(state, self.cfg.termination) & ~invalid
+        time_out = self.schedule.done(self.episode_length_buf) & ~fell & ~invalid
+        dones = fell | invalid | time_out
+        self.hitlog.end_episodes(dones, fell, invalid, self.rewards)
+        self._reset(dones)
+        self._state = self._read_state()
+        self._obs = self._observe(self._state, dones)
+        extras = {"time_outs": time_out, "log": self._maybe_flush()}
+        return self._obs, reward, dones, extras
+
+    # ------------------------------------------------------------------ pieces
+    def _check_actions(self, actions: torch.Tensor) -> None:
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), "
+                             f"got {tuple(actions.shape)}")
+        if self.cfg.check_actions:
+            bad = ~torch.isfinite(actions).all(-1)
+            if bad.any():
+                worlds = bad.nonzero().flatten().tolist()
+                raise ValueError(f"non-finite actions in world(s) {worlds[:20]}"
+                                 f"{' ...' if len(worlds) > 20 else ''}")
+
+    def _read_state(self) -> MdpState:
+        v = self.view
+        return MdpState(
+            info=self.info,
+            robot=v.robot(self.actions, self.prev_actions, self.joint_vel_prev),
+            feet=v.feet(self.timers),
+            racket=v.racket(),
+            target=self.schedule.state(self.episode_length_buf),
+            episode_time=self.episode_length_buf.float() * self.dt,
+        )
+
+    def _spawn_qpos(self) -> torch.Tensor:
+        c, n, dev, g = self.cfg.init, self.num_envs, self.device, self.gen
+        u = lambda lo_hi, *shape: (torch.rand(*shape, device=dev, generator=g)  # noqa: E731
+                                   * (lo_hi[1] - lo_hi[0]) + lo_hi[0])
+        qpos = self.sim.home_qpos.expand(n, -1).clone()
+        qpos[:, 0] = u(c.pos_x, n)
+        qpos[:, 1] = u(c.pos_y, n)
+        qpos[:, 3:7] = quat_from_yaw(u(c.yaw, n))
+        noise = u((-c.joint_noise, c.joint_noise), n, self.num_actions)
+        lo, hi = self.info.joint_pos_limits[:, 0], self.info.joint_pos_limits[:, 1]
+        qpos[:, self.view.qadr] = torch.clamp(qpos[:, self.view.qadr] + noise, lo, hi)
+        return qpos
+
+    def _reset(self, mask: torch.Tensor) -> None:
+        """Reset the masked worlds (no host sync: every piece works under the mask)."""
+        self.rand.sample(mask, self.gen)
+        self.sim.reset(mask, qpos=self._spawn_qpos())
+        self.schedule.resample(mask, self.gen)
+        self.timers.reset(mask)
+        self.rewards.reset(mask)
+        for buf in (self.actions, self.prev_actions, self.joint_vel_prev):
+            buf.masked_fill_(mask.unsqueeze(-1), 0.0)
+        self.episode_length_buf.masked_fill_(mask, 0)
+
+    def _observe(self, s: MdpState, reset_mask: torch.Tensor) -> TensorDict:
+        names = self.cfg.obs.actor_terms
+        terms = obs_mod.compute_terms(s, list(dict.fromkeys(names + obs_mod.HISTORY_TERMS)))
+        if self.obs_noise:
+            terms = obs_mod.add_noise(terms, self.cfg.obs.noise, self.gen)
+        frame = self.obs.frame(terms)
+        self.obs.push(frame)
+        self.obs.reset_history(reset_mask, frame)
+        shuttle = None
+        if self.cfg.obs.variant == "prediction_free":
+            shuttle = self.schedule.shuttle_history(self.episode_length_buf,
+                                                    self.cfg.obs.shuttle_frames)
+        policy = self.obs.actor(terms, shuttle)
+        critic = self.obs.critic(s)
+        return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs],
+                          device=self.device)
+
+    def _maybe_flush(self) -> dict:
+        self._steps_since_flush += 1
+        if self._steps_since_flush < self.cfg.log_interval:
+            return {}
+        now = time.perf_counter()
+        log = self.hitlog.flush()
+        log["Perf/env_steps_per_s"] = (self._steps_since_flush * self.num_envs
+                                       / max(now - self._flush_wall, 1e-9))
+        if self.curriculum is not None:
+            self.iteration += 1
+            sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"))
+            for k, v in sig.items():
+                log[f"Curriculum/{k}"] = float(v)
+            self.rewards.set_params("swing", **sig)
+        self._steps_since_flush = 0
+        self._flush_wall = now
+        return log
+
+    # ------------------------------------------------------------------ checkpoint helpers
+    def state_dict(self) -> dict:
+        """Training state of the env that a resume must restore (the S2 curriculum)."""
+        return {"iteration": self.iteration,
+                "curriculum": None if self.curriculum is None else self.curriculum.state_dict()}
+
+    def load_state_dict(self, sd: dict) -> None:
+        self.iteration = int(sd.get("iteration", 0))
+        if self.curriculum is not None and sd.get("curriculum") is not None:
+            self.curriculum.load_state_dict(sd["curriculum"])
+            self.rewards.set_params("swing", **self.curriculum.current())

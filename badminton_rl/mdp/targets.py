@@ -1,0 +1,130 @@
+"""The episode's hit schedule: six targets drawn from the flight dataset, and their clock.
+
+Each episode draws ``num_targets`` flights. Flight ``k`` is launched when the instant of flight
+``k - 1`` passes (flight 0 after a start delay), and its scheduled hit instant follows after the
+flight's own time to interception (0.8-1.4 s for most flights), so between two hits the robot
+has exactly that lead time to recover and reposition. The episode ends ``recovery_s`` after the
+last instant.
+
+Times are kept as integer control steps. A flight's time to interception is rounded to the
+control grid (20 ms), so the scheduled instant is exactly one control step and the hit is
+judged at the state the policy produced, not interpolated; the target pose is the dataset's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from badminton_rl.mdp.state import TargetState
+from badminton_rl.shuttle.dataset import TargetDataset
+
+REQUIRED_FIELDS = ("hit_pos", "hit_quat", "hit_time")
+FLIGHT_FIELDS = ("flight_pos", "flight_len")
+
+
+@dataclass
+class ScheduleConfig:
+    num_targets: int = 6
+    recovery_s: float = 1.0  # s after the last instant before the episode times out
+    start_delay_s: tuple[float, float] = (0.0, 0.5)  # s before the first launch, uniform
+
+    def validate(self, where: str = "env.schedule") -> None:
+        if self.num_targets < 1:
+            raise ValueError(f"{where}.num_targets must be >= 1, got {self.num_targets}")
+        lo, hi = self.start_delay_s
+        if lo < 0 or hi < lo:
+            raise ValueError(f"{where}.start_delay_s must be 0 <= low <= high, got {lo, hi}")
+
+
+class TargetSchedule:
+    def __init__(self, dataset: TargetDataset, num_envs: int, dt: float, cfg: ScheduleConfig,
+                 device: torch.device | str, need_flights: bool = False):
+        cfg.validate()
+        missing = [f for f in REQUIRED_FIELDS + (FLIGHT_FIELDS if need_flights else ())
+                   if getattr(dataset, f, None) is None]
+        if missing:
+            raise ValueError(f"target dataset lacks field(s) {missing} needed by this env "
+                             "(regenerate it with tools/gen_trajectories.py)")
+        if len(dataset) == 0:
+            raise ValueError("target dataset is empty")
+        self.ds = dataset.to(device)
+        self.cfg, self.dt, self.n, self.k_max = cfg, dt, num_envs, cfg.num_targets
+        self.device = device
+        self.flight_steps = torch.round(self.ds.hit_time / dt).long().clamp_min(1)
+        K = self.k_max
+        self.idx = torch.zeros(num_envs, K, dtype=torch.long, device=device)
+        self.hit_step = torch.zeros(num_envs, K, dtype=torch.long, device=device)
+        self.launch_step = torch.zeros(num_envs, K, dtype=torch.long, device=device)
+        self.active = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.end_step = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.recovery_steps = int(round(cfg.recovery_s / dt))
+        self._arange = torch.arange(num_envs, device=device)
+
+    # ------------------------------------------------------------------ sampling
+    def resample(self, mask: torch.Tensor, generator: torch.Generator | None = None) -> None:
+        """Draw a fresh schedule for the worlds in ``mask`` (their episode clock restarts at 0)."""
+        n, K = self.n, self.k_max
+        idx = torch.randint(0, len(self.ds), (n, K), device=self.device, generator=generator)
+        steps = self.flight_steps[idx]  # (n, K)
+        lo, hi = self.cfg.start_delay_s
+        delay = torch.rand(n, device=self.device, generator=generator) * (hi - lo) + lo
+        delay = torch.round(delay / self.dt).long()
+        hit = delay.unsqueeze(-1) + torch.cumsum(steps, dim=-1)
+        launch = hit - steps
+        m = mask.unsqueeze(-1)
+        self.idx.copy_(torch.where(m, idx, self.idx))
+        self.hit_step.copy_(torch.where(m, hit, self.hit_step))
+        self.launch_step.copy_(torch.where(m, launch, self.launch_step))
+        self.active.masked_fill_(mask, 0)
+        self.end_step.copy_(torch.where(mask, hit[:, -1] + self.recovery_steps, self.end_step))
+
+    # ------------------------------------------------------------------ per step
+    def _gather(self, field: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
+        return field[self.idx[self._arange, k]]
+
+    def state(self, step: torch.Tensor) -> TargetState:
+        """Target state at episode step ``step`` (N,) (the step just simulated)."""
+        k = self.active
+        k_next = (k + 1).clamp_max(self.k_max - 1)
+        hit_step = self.hit_step[self._arange, k]
+        next_hit = self.hit_step[self._arange, k_next]
+        has_next = k + 1 < self.k_max
+        return TargetState(
+            pos_w=self._gather(self.ds.hit_pos, k),
+            quat_w=self._gather(self.ds.hit_quat, k),
+            time_to_hit=(hit_step - step).float() * self.dt,
+            hit_now=hit_step == step,
+            targets_left=self.k_max - k,
+            next_pos_w=self._gather(self.ds.hit_pos, k_next),
+            next_quat_w=self._gather(self.ds.hit_quat, k_next),
+            next_time_to_hit=torch.where(has_next, (next_hit - step).float() * self.dt, 0.0),
+        )
+
+    def advance(self, hit_now: torch.Tensor) -> None:
+        """After the instant of the active target, the next one becomes active."""
+        self.active.add_((hit_now & (self.active + 1 < self.k_max)).long())
+
+    def done(self, step: torch.Tensor) -> torch.Tensor:
+        """Bool (N,): the episode's schedule is over (six instants plus recovery)."""
+        return step >= self.end_step
+
+    def targets_hit(self, step: torch.Tensor) -> torch.Tensor:
+        """Number of scheduled instants that have passed, ``(N,)`` long."""
+        return (self.hit_step <= step.unsqueeze(-1)).sum(-1)
+
+    def shuttle_history(self, step: torch.Tensor, frames: int) -> torch.Tensor:
+        """World shuttle positions of the active flight now and ``frames - 1`` frames before.
+
+        ``(N, frames, 3)``, newest first, sampled at the control rate (the dataset's 50 Hz).
+        Before launch the shuttle is at its launch point; after interception at its last sample.
+        """
+        k = self.active
+        flight = self.idx[self._arange, k]
+        rel = (step - self.launch_step[self._arange, k]).unsqueeze(-1) - torch.arange(
+            frames, device=self.device)
+        T = self.ds.flight_pos.shape[1]
+        last = (self.ds.flight_len[flight] - 1).unsqueeze(-1)
+        rel = torch.minimum(rel.clamp_min(0), last).clamp_max(T - 1)
+        return self.ds.flight_pos[flight.unsqueeze(-1), rel]

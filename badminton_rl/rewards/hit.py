@@ -1,0 +1,101 @@
+"""Hit terms (the paper's r_hit): the sparse swing reward and the swing-style shaping.
+
+``swing_reward`` is the paper's kernel on explicit tensors (so it is testable on its own and
+reusable by the evaluation code); the registered ``swing`` term applies it at the scheduled hit
+instant only. Its tolerances ``sigma_p`` and ``sigma_r`` are tightened during S2 by
+:class:`~badminton_rl.rewards.curriculum.SigmaCurriculum` through ``RewardManager.set_params``.
+
+Timing gates read ``TargetState``: ``time_to_hit`` (s until the active target's instant,
+negative just after it) and ``targets_left`` (0: no active target any more).
+Quaternions are (w, x, y, z); the racket's local z-axis is its face normal.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from ..math3d import angle_between, quat_axis
+from ..mdp.state import MdpState
+from .registry import reward_term
+
+__all__ = ["swing_reward", "swing", "y_align", "hold", "SPEED_CREDIT"]
+
+SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
+
+
+def swing_reward(racket_pos: torch.Tensor, racket_quat: torch.Tensor, racket_vel: torch.Tensor,
+                 target_pos: torch.Tensor, target_quat: torch.Tensor,
+                 sigma_p: float | torch.Tensor, sigma_r: float | torch.Tensor,
+                 sigma_v: float | torch.Tensor) -> torch.Tensor:
+    """The paper's r_swing, evaluated everywhere (the caller gates it in time).
+
+    ``exp(-e_pos^2 / sigma_p) * exp(-e_ori / sigma_r) + 0.3 * (1 - exp(-max(0, v . n*) / sigma_v))``
+
+    * ``e_pos = |p - p*|`` (m): racket centre to target position;
+    * ``e_ori`` (rad, [0, pi]): angle between the racket z-axis and ``n*``, the target
+      quaternion's z-axis;
+    * ``v . n*`` (m/s): racket-centre velocity along ``n*``; motion against ``n*`` earns nothing.
+
+    Units of the tolerances: ``sigma_p`` m^2, ``sigma_r`` rad, ``sigma_v`` m/s.
+    Shapes: positions/velocity ``(..., 3)``, quaternions ``(..., 4)``; returns ``(...)`` in
+    ``[0, 1.3)``: 1.0 for a perfect still hit, -> 1.3 as the speed along ``n*`` grows.
+    """
+    e_pos2 = torch.sum(torch.square(racket_pos - target_pos), dim=-1)
+    n_star = quat_axis(target_quat, 2)
+    e_ori = angle_between(quat_axis(racket_quat, 2), n_star)
+    v_n = torch.clamp(torch.sum(racket_vel * n_star, dim=-1), min=0.0)
+    precision = torch.exp(-e_pos2 / sigma_p) * torch.exp(-e_ori / sigma_r)
+    return precision + SPEED_CREDIT * (1.0 - torch.exp(-v_n / sigma_v))
+
+
+@reward_term(kind="reward")
+def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
+          sigma_v: float = 3.0) -> torch.Tensor:
+    """The paper's hit reward: ``1[hit_now] * swing_reward(racket, target, sigma_p, sigma_r, sigma_v)``.
+
+    Active only in the control step that holds the scheduled hit instant
+    (``TargetState.hit_now``), 0 elsewhere; range ``[0, 1.3)``. Defaults are the loose S2 start
+    (sigma_p = 2.0 m^2, sigma_r = 8.0 rad); sigma_v = 3.0 m/s is fixed in the paper.
+    """
+    r = swing_reward(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w,
+                     s.target.pos_w, s.target.quat_w, sigma_p, sigma_r, sigma_v)
+    return torch.where(s.target.hit_now, r, torch.zeros_like(r))
+
+
+@reward_term(kind="reward")
+def y_align(s: MdpState, *, window_before: float = 0.5, window_after: float = 0.2) -> torch.Tensor:
+    """The paper's r_y-align, ``(y_racket . y_world)^2``, around a hit only.
+
+    ``y_racket`` is the racket's local y-axis in the world frame. Active while a target is
+    pending and ``-window_after <= time_to_hit <= window_before`` (s): the backswing, the
+    strike and the follow-through, which is the motion it is meant to shape (the paper: "a
+    human-like backswing and forward swing"); 0 elsewhere so it does not fix the racket pose
+    between hits. ``window_before: .inf`` makes it always active. Range [0, 1].
+    """
+    y = quat_axis(s.racket.quat_w, 1)
+    r = torch.square(y[:, 1])
+    t = s.target.time_to_hit
+    active = (s.target.targets_left > 0) & (t <= window_before) & (t >= -window_after)
+    return torch.where(active, r, torch.zeros_like(r))
+
+
+@reward_term(kind="reward")
+def hold(s: MdpState, *, min_time_to_hit: float = 1.0, follow_through: float = 0.3) -> torch.Tensor:
+    """The paper's r_hold = ``-sum_arm (q_j - q_hold_j)^2`` (rad^2), when no hit is near.
+
+    SIGN EXCEPTION: this is the one term that returns a non-positive value and takes a
+    *positive* weight (+10), exactly as the paper writes both r_hold and Table V; every other
+    penalty returns a non-negative cost with a negative weight. Its ``kind`` is ``reward``
+    (larger is better), so the manager's weight-sign check agrees.
+
+    Arm joints are ``RobotInfo.arm_joint_ids``, the pose ``RobotInfo.hold_joint_pos``. Active
+    when no target is left, when the next instant is more than ``min_time_to_hit`` (s) ahead,
+    or more than ``follow_through`` (s) past: the paper wants it for stability "when no shuttle
+    is launched", and it must not fight the backswing. 0 at the hold pose and when inactive.
+    """
+    ids = s.info.arm_joint_ids
+    err = s.robot.joint_pos[:, ids] - s.info.hold_joint_pos[ids]
+    r = -torch.sum(torch.square(err), dim=1)
+    t = s.target.time_to_hit
+    active = (s.target.targets_left <= 0) | (t > min_time_to_hit) | (t < -follow_through)
+    return torch.where(active, r, torch.zeros_like(r))

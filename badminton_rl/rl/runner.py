@@ -1,0 +1,102 @@
+"""rsl-rl's OnPolicyRunner with what our training needs on short GPU windows.
+
+* a wall-clock budget (``max_minutes``): the loop stops after the iteration that crosses it and
+  writes a checkpoint, so one command ends cleanly inside a device call;
+* atomic checkpoints (:mod:`badminton_rl.rl.checkpoint`) that also hold the env's training
+  state (the S2 curriculum) and the observation sizes, and are read with ``weights_only=True``;
+* checkpoints and logs on rank 0 only.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import torch
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils import check_nan
+
+from badminton_rl.rl.checkpoint import check_obs_sizes, load_checkpoint, save_atomic
+
+
+class BadmintonRunner(OnPolicyRunner):
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu"):
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.train_seconds = 0.0  # learning-loop wall time, summed over resumed runs
+
+    def obs_sizes(self) -> dict[str, int]:
+        obs = self.env.get_observations()
+        return {k: int(obs[k].shape[-1]) for k in obs.keys()}
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self, path: str, infos: dict | None = None) -> None:
+        if getattr(self, "gpu_global_rank", 0) != 0:
+            return
+        data = self.alg.save()
+        data["iter"] = self.current_learning_iteration
+        env_sd = self.env.state_dict() if hasattr(self.env, "state_dict") else {}
+        data["infos"] = {"obs_sizes": self.obs_sizes(), "env": env_sd,
+                         "train_seconds": float(self.train_seconds), **(infos or {})}
+        save_atomic(data, path)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None) -> dict:
+        data = load_checkpoint(path, map_location=map_location or self.device)
+        check_obs_sizes(data, self.obs_sizes(), path)
+        if self.alg.load(data, load_cfg, strict):
+            self.current_learning_iteration = int(data["iter"])
+        infos = data.get("infos") or {}
+        if hasattr(self.env, "load_state_dict") and infos.get("env"):
+            self.env.load_state_dict(infos["env"])
+        self.train_seconds = float(infos.get("train_seconds", 0.0))
+        return infos
+
+    # ------------------------------------------------------------------ training loop
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False,
+              max_minutes: float | None = None) -> int:
+        """rsl-rl's loop plus a time budget; returns the number of iterations run."""
+        obs = self.env.get_observations().to(self.device)
+        self.alg.train_mode()
+        if self.is_distributed:
+            self.alg.broadcast_parameters()
+        self.logger.init_logging_writer()
+        t0 = time.time()
+        start_it = self.current_learning_iteration
+        total_it = start_it + num_learning_iterations
+        done = 0
+        for it in range(start_it, total_it):
+            start = time.time()
+            with torch.inference_mode():
+                for _ in range(self.cfg["num_steps_per_env"]):
+                    actions = self.alg.act(obs)
+                    obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
+                    if self.cfg.get("check_for_nan", True):
+                        check_nan(obs, rewards, dones)
+                    obs, rewards, dones = (obs.to(self.device), rewards.to(self.device),
+                                           dones.to(self.device))
+                    self.alg.process_env_step(obs, rewards, dones, extras)
+                    self.logger.process_env_step(rewards, dones, extras, None)
+                collect_time = time.time() - start
+                start = time.time()
+                self.alg.compute_returns(obs)
+            loss_dict = self.alg.update()
+            learn_time = time.time() - start
+            self.current_learning_iteration = it + 1
+            self.train_seconds += collect_time + learn_time
+            done += 1
+            self.logger.log(it=it, start_it=start_it, total_it=total_it,
+                            collect_time=collect_time, learn_time=learn_time,
+                            loss_dict=loss_dict, learning_rate=self.alg.learning_rate,
+                            action_std=self.alg.get_policy().output_std, rnd_weight=None)
+            out_of_time = max_minutes is not None and (time.time() - t0) / 60.0 >= max_minutes
+            if self.logger.writer is not None and (
+                    (it + 1) % self.cfg["save_interval"] == 0 or out_of_time):
+                self.save(os.path.join(self.logger.log_dir, f"model_{it + 1}.pt"))
+            if out_of_time:
+                print(f"[badminton_rl] time budget of {max_minutes} min reached after "
+                      f"{done} iterations", flush=True)
+                break
+        if self.logger.writer is not None:
+            self.save(os.path.join(self.logger.log_dir, "model_last.pt"))
+            self.logger.stop_logging_writer()
+        return done

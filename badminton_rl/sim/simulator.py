@@ -1,0 +1,316 @@
+"""Batched MuJoCo-Warp simulator: the only module that talks to mujoco_warp.
+
+One :class:`BatchedSim` holds ``nworld`` copies of the robot scene on one Warp device (a CUDA
+GPU or Warp's CPU device). It owns
+
+* the model (built once) and the data with per-world ``nconmax`` / ``njmax`` from config;
+* the decimated control step: ``decimation`` physics steps of ``dt`` with ``ctrl`` held, the PD
+  law being MuJoCo ``position`` actuators (``kp``, ``kv``, ``forcerange`` = torque limits), so
+  the 500 Hz loop never leaves the device; on CUDA the whole decimated step is one CUDA graph;
+* zero-copy torch views of the state (:attr:`qpos`, :attr:`qvel`, :attr:`ctrl`, sensors, body and
+  site poses, velocities, actuator forces): read them freely, write them only in place;
+* masked per-world reset to the ``home`` keyframe (plus optional offsets);
+* per-world model fields for domain randomisation (:meth:`model_field`);
+* overflow accounting: worlds whose contact/constraint buffers overflowed or whose state went
+  non-finite are reported by :meth:`invalid_worlds` and counted, never silently ignored.
+
+Sensor values are computed by MuJoCo inside each physics step from the state *before* that
+step's integration, i.e. they would lag ``qpos``/``qvel`` by one physics step (2 ms, 1 cm of
+racket travel at 5 m/s). With ``refresh`` (default) the decimated step ends with one
+``forward`` so that sensors, body and site poses match the state the policy sees; every reset
+also refreshes the reset worlds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import torch
+import warp as wp
+
+import mujoco_warp as mjw
+
+from badminton_rl.cfgutil import ConfigError
+
+__all__ = ["SimConfig", "BatchedSim", "load_mj_model", "RANDOMIZABLE_FIELDS"]
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SCENE = "robots/humanoid21/scene.xml"
+
+# Model fields that may be given one value per world (domain randomisation).
+RANDOMIZABLE_FIELDS = ("geom_friction", "body_ipos", "body_inertia", "body_mass",
+                       "dof_frictionloss", "dof_damping", "dof_armature")
+
+# Overflow bits that make a world's physics invalid. Hitting the solver's iteration cap is
+# reported by MuJoCo-Warp as an overflow bit too, but the state stays valid: not counted.
+_FATAL_OVERFLOW = int(mjw._src.types.OverflowType.ALL) & ~int(
+    mjw._src.types.OverflowType.ITERATIONS)
+
+
+@dataclass
+class SimConfig:
+    """Simulator settings (``conf/sim/*.yaml``)."""
+
+    scene: str = DEFAULT_SCENE  # MJCF path, absolute or relative to the repo root
+    nworld: int = 16
+    device: str = "cpu"  # "cpu", "cuda" or "cuda:N"
+    dt: float = 0.002  # s, physics step (overrides the MJCF's timestep)
+    decimation: int = 10  # physics steps per control step (0.02 s control period)
+    nconmax: int = 32  # contacts per world
+    njmax: int = 128  # constraint rows per world
+    cuda_graph: bool = True  # capture the decimated step as one CUDA graph (CUDA only)
+    refresh: bool = True  # recompute kinematics/sensors after the last substep (no 2 ms lag)
+    iterations: int | None = None  # solver iterations (None: keep the MJCF's)
+    ls_iterations: int | None = None  # line-search iterations (None: keep the MJCF's)
+    keyframe: str = "home"
+    randomize_fields: list[str] = field(default_factory=list)  # per-world model fields
+
+    def validate(self, where: str = "sim") -> None:
+        if int(self.nworld) <= 0:
+            raise ConfigError(f"{where}.nworld must be a positive number of worlds, got {self.nworld}")
+        if self.dt <= 0:
+            raise ConfigError(f"{where}.dt must be > 0 s, got {self.dt}")
+        if int(self.decimation) < 1:
+            raise ConfigError(f"{where}.decimation must be >= 1, got {self.decimation}")
+        if self.nconmax < 1 or self.njmax < 1:
+            raise ConfigError(f"{where}.nconmax and njmax must be >= 1, got "
+                              f"{self.nconmax}, {self.njmax}")
+        bad = sorted(set(self.randomize_fields) - set(RANDOMIZABLE_FIELDS))
+        if bad:
+            raise ConfigError(f"{where}.randomize_fields: unknown field(s) {bad}; "
+                              f"valid: {list(RANDOMIZABLE_FIELDS)}")
+        if not (self.device == "cpu" or self.device.startswith("cuda")):
+            raise ConfigError(f"{where}.device must be 'cpu', 'cuda' or 'cuda:N', got {self.device!r}")
+
+    @property
+    def control_dt(self) -> float:
+        return self.dt * self.decimation
+
+
+def resolve_path(path: str | os.PathLike) -> Path:
+    p = Path(path)
+    return p if p.is_absolute() else REPO_ROOT / p
+
+
+def load_mj_model(scene: str | os.PathLike) -> mujoco.MjModel:
+    """Compile an MJCF file, with an error that names the file and MuJoCo's complaint."""
+    path = resolve_path(scene)
+    if not path.is_file():
+        raise FileNotFoundError(f"MJCF scene not found: {path}")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError
+        raise ValueError(f"MJCF scene {path} does not compile: {exc}") from exc
+
+
+def _warp_device(device: str) -> str:
+    if device.startswith("cuda"):
+        if not wp.is_cuda_available():
+            raise RuntimeError(f"device {device!r} asked for, but Warp sees no CUDA device; "
+                               "use device=cpu")
+        return device if ":" in device else "cuda:0"
+    return "cpu"
+
+
+class BatchedSim:
+    """``nworld`` Warp-batched MuJoCo worlds of one scene; see the module docstring."""
+
+    def __init__(self, cfg: SimConfig):
+        cfg.validate()
+        self.cfg = cfg
+        self.nworld = int(cfg.nworld)
+        self.mjm = load_mj_model(cfg.scene)
+        self.mjm.opt.timestep = cfg.dt
+        if cfg.iterations is not None:
+            self.mjm.opt.iterations = int(cfg.iterations)
+        if cfg.ls_iterations is not None:
+            self.mjm.opt.ls_iterations = int(cfg.ls_iterations)
+        self.key_id = mujoco.mj_name2id(self.mjm, mujoco.mjtObj.mjOBJ_KEY, cfg.keyframe)
+        if self.key_id < 0:
+            raise ValueError(f"scene {cfg.scene} has no keyframe named {cfg.keyframe!r}")
+
+        wp.init()
+        self.wp_device = _warp_device(cfg.device)
+        self.torch_device = torch.device(self.wp_device)
+        self.is_cuda = self.wp_device.startswith("cuda")
+        with wp.ScopedDevice(self.wp_device):
+            batch = {name: self.nworld for name in cfg.randomize_fields}
+            self.m = mjw.put_model(self.mjm, batch_sizes=batch)
+            self.m.opt.warn_overflow = 0  # counted through d.overflow instead of printed
+            self.d = mjw.make_data(self.mjm, nworld=self.nworld, nconmax=cfg.nconmax,
+                                   njmax=cfg.njmax)
+            self._reset_mask_wp = wp.zeros(self.nworld, dtype=bool)
+        if self.is_cuda:
+            # One stream for torch and warp: torch work and graph launches stay ordered.
+            self._stream = torch.cuda.Stream(device=self.torch_device)
+            torch.cuda.set_stream(self._stream)
+            wp.set_stream(wp.stream_from_torch(self._stream), device=self.wp_device)
+
+        t = wp.to_torch
+        d = self.d
+        self.qpos, self.qvel, self.ctrl = t(d.qpos), t(d.qvel), t(d.ctrl)
+        self.qacc = t(d.qacc)
+        self.sensordata = t(d.sensordata)
+        self.xpos, self.xquat = t(d.xpos), t(d.xquat)
+        self.site_xpos, self.site_xmat = t(d.site_xpos), t(d.site_xmat)
+        self.cvel = t(d.cvel)
+        self.actuator_force = t(d.actuator_force)
+        self.overflow = t(d.overflow)
+        self.time = t(d.time)
+        self._reset_mask = t(self._reset_mask_wp)
+
+        key = self.mjm.key(self.key_id)
+        dev = self.torch_device
+        self.home_qpos = torch.as_tensor(key.qpos, dtype=torch.float32, device=dev)
+        self.home_qvel = torch.as_tensor(key.qvel, dtype=torch.float32, device=dev)
+        self.home_ctrl = torch.as_tensor(key.ctrl, dtype=torch.float32, device=dev)
+        self._sensor_slices = self._index_sensors()
+        self.invalid_count = 0  # worlds found invalid since construction (host counter)
+
+        self._graph = None
+        self._warm_and_capture()
+
+    # ----------------------------------------------------------------------------- names
+    def _index_sensors(self) -> dict[str, slice]:
+        out = {}
+        for i in range(self.mjm.nsensor):
+            s = self.mjm.sensor(i)
+            adr, dim = int(s.adr[0]), int(s.dim[0])
+            out[s.name] = slice(adr, adr + dim)
+        return out
+
+    def sensor(self, name: str) -> torch.Tensor:
+        """Zero-copy ``(nworld, dim)`` view of sensor ``name``."""
+        try:
+            return self.sensordata[:, self._sensor_slices[name]]
+        except KeyError:
+            raise KeyError(f"no sensor {name!r}; sensors: {sorted(self._sensor_slices)}") from None
+
+    def _id(self, obj: mujoco.mjtObj, name: str, kind: str) -> int:
+        i = mujoco.mj_name2id(self.mjm, obj, name)
+        if i < 0:
+            raise KeyError(f"no {kind} named {name!r} in {self.cfg.scene}")
+        return i
+
+    def body_id(self, name: str) -> int:
+        return self._id(mujoco.mjtObj.mjOBJ_BODY, name, "body")
+
+    def site_id(self, name: str) -> int:
+        return self._id(mujoco.mjtObj.mjOBJ_SITE, name, "site")
+
+    def geom_id(self, name: str) -> int:
+        return self._id(mujoco.mjtObj.mjOBJ_GEOM, name, "geom")
+
+    def joint_ids(self, names: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
+        """qpos and dof addresses ``(len(names),)`` of hinge/slide joints, in that order."""
+        jid = [self._id(mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in names]
+        qadr = [int(self.mjm.jnt_qposadr[j]) for j in jid]
+        dadr = [int(self.mjm.jnt_dofadr[j]) for j in jid]
+        dev = self.torch_device
+        return torch.tensor(qadr, device=dev), torch.tensor(dadr, device=dev)
+
+    def actuator_ids(self, names: list[str]) -> torch.Tensor:
+        return torch.tensor([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, n, "actuator") for n in names],
+                            device=self.torch_device)
+
+    def model_field(self, name: str) -> torch.Tensor:
+        """Zero-copy torch view of a model field; per-world fields are ``(nworld, ...)``.
+
+        Only fields listed in ``SimConfig.randomize_fields`` have a world dimension; writing
+        another field changes every world at once.
+        """
+        try:
+            arr = getattr(self.m, name)
+        except AttributeError:
+            raise KeyError(f"mujoco_warp Model has no field {name!r}") from None
+        return wp.to_torch(arr)
+
+    # ----------------------------------------------------------------------------- stepping
+    def _physics(self) -> None:
+        for _ in range(int(self.cfg.decimation)):
+            mjw.step(self.m, self.d)
+        if self.cfg.refresh:
+            mjw.forward(self.m, self.d)
+
+    def _warm_and_capture(self) -> None:
+        # The first call compiles every kernel; CUDA graphs can only be captured after that.
+        with wp.ScopedDevice(self.wp_device):
+            mjw.step(self.m, self.d)
+            if self.is_cuda and self.cfg.cuda_graph:
+                with wp.ScopedCapture(device=self.wp_device) as cap:
+                    self._physics()
+                self._graph = cap.graph
+        self.reset(torch.ones(self.nworld, dtype=torch.bool, device=self.torch_device))
+
+    def step(self) -> None:
+        """One control step: ``decimation`` physics steps with the current ``ctrl``."""
+        with wp.ScopedDevice(self.wp_device):
+            if self._graph is not None:
+                wp.capture_launch(self._graph)
+            else:
+                self._physics()
+
+    def physics_step(self) -> None:
+        """One raw physics step (no graph); for benchmarks and tests."""
+        with wp.ScopedDevice(self.wp_device):
+            mjw.step(self.m, self.d)
+
+    def forward(self) -> None:
+        """Recompute derived quantities (kinematics, sensors) for the current state."""
+        with wp.ScopedDevice(self.wp_device):
+            mjw.forward(self.m, self.d)
+
+    # ----------------------------------------------------------------------------- resets
+    def reset(self, mask: torch.Tensor, qpos: torch.Tensor | None = None,
+              qvel: torch.Tensor | None = None) -> None:
+        """Reset the worlds where ``mask`` (bool ``(nworld,)``) is True; others are untouched.
+
+        Masked worlds go back to the ``home`` keyframe, or to the given full ``qpos``/``qvel``
+        rows ``(nworld, nq)``/``(nworld, nv)`` (only masked rows are read); ``ctrl`` is set to the
+        keyframe's. Derived quantities are refreshed with :meth:`forward`.
+        """
+        if mask.shape != (self.nworld,) or mask.dtype != torch.bool:
+            raise ValueError(f"reset mask must be bool of shape ({self.nworld},), got "
+                             f"{tuple(mask.shape)} {mask.dtype}")
+        self._reset_mask.copy_(mask)
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
+        m = mask.unsqueeze(-1)
+        self.qpos.copy_(torch.where(m, self.home_qpos if qpos is None else qpos, self.qpos))
+        self.qvel.copy_(torch.where(m, self.home_qvel if qvel is None else qvel, self.qvel))
+        self.ctrl.copy_(torch.where(m, self.home_ctrl, self.ctrl))
+        self.forward()
+
+    # ----------------------------------------------------------------------------- health
+    def invalid_worlds(self) -> torch.Tensor:
+        """Bool ``(nworld,)``: a fatal buffer overflow or a non-finite state in that world."""
+        bad = (self.overflow & _FATAL_OVERFLOW) != 0
+        bad |= ~torch.isfinite(self.qpos).all(-1) | ~torch.isfinite(self.qvel).all(-1)
+        return bad
+
+    def overflow_report(self) -> dict[str, int]:
+        """Number of worlds with each overflow bit set right now (host sync: not per step)."""
+        types = mjw._src.types.OverflowType
+        ov = self.overflow
+        return {flag.name: int(((ov & int(flag)) != 0).sum().item())
+                for flag in types if flag not in (types.NONE, types.ALL)}
+
+    @property
+    def nq(self) -> int:
+        return self.mjm.nq
+
+    @property
+    def nv(self) -> int:
+        return self.mjm.nv
+
+    @property
+    def nu(self) -> int:
+        return self.mjm.nu
+
+    def __repr__(self) -> str:  # pragma: no cover - cosmetic
+        c = dataclasses.asdict(self.cfg)
+        return f"BatchedSim({c}, nq={self.nq}, nv={self.nv}, nu={self.nu})"

@@ -1,0 +1,61 @@
+"""Train a policy: ``python -m badminton_rl.train stage=s1 num_envs=4096 device=cuda``.
+
+Stages continue from each other: ``stage=s2 resume=<s1 checkpoint>``. Everything a run writes
+(checkpoints, tensorboard events, the resolved config) goes to its Hydra run directory.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from badminton_rl.cfgutil import to_plain
+
+
+def agent_cfg(cfg: DictConfig) -> dict:
+    """The rsl-rl runner config (a fresh plain copy: OnPolicyRunner mutates what it is given)."""
+    agent = copy.deepcopy(to_plain(cfg.agent))
+    agent["save_interval"] = int(cfg.save_interval)
+    agent["run_name"] = str(cfg.run_name)
+    return agent
+
+
+def run(cfg: DictConfig, log_dir: str) -> dict:
+    """Build env + runner from a composed config, train, return a summary."""
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.rl.runner import BadmintonRunner
+
+    env_cfg = env_config_from_hydra(cfg)
+    env_cfg.log_interval = int(cfg.agent.num_steps_per_env)
+    env = BadmintonEnv(env_cfg)
+    runner = BadmintonRunner(env, agent_cfg(cfg), log_dir=log_dir, device=str(env.device))
+    if cfg.resume:
+        load_cfg = None
+        if cfg.get("resume_reset_optimizer", False):
+            load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True}
+        runner.load(str(cfg.resume), load_cfg=load_cfg)
+        print(f"[badminton_rl] resumed {cfg.resume} at iteration "
+              f"{runner.current_learning_iteration}", flush=True)
+    t0 = time.time()
+    n = runner.learn(int(cfg.max_iterations), max_minutes=cfg.max_minutes)
+    summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,
+               "wall_s": time.time() - t0, "log_dir": log_dir,
+               "checkpoint": os.path.join(log_dir, "model_last.pt")}
+    print(f"[badminton_rl] done: {summary}", flush=True)
+    return summary
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="train")
+def main(cfg: DictConfig) -> None:
+    log_dir = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
+    OmegaConf.save(cfg, os.path.join(log_dir, "resolved_config.yaml"), resolve=True)
+    run(cfg, log_dir)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,37 @@
+# rsl-rl 5.5.1 OnPolicyRunner config; the paper's Table III where it gives a value.
+num_steps_per_env: 24
+save_interval: ${save_interval}
+check_for_nan: true
+logger: tensorboard
+obs_groups:
+  actor: [policy]
+  critic: [critic]
+actor:
+  class_name: rsl_rl.models.MLPModel
+  hidden_dims: [512, 256, 128]
+  activation: elu
+  obs_normalization: true
+  distribution_cfg:
+    class_name: rsl_rl.modules.GaussianDistribution
+    init_std: 1.0
+    std_type: scalar
+critic:
+  class_name: rsl_rl.models.MLPModel
+  hidden_dims: [512, 256, 128]
+  activation: elu
+  obs_normalization: true
+algorithm:
+  class_name: rsl_rl.algorithms.PPO
+  num_learning_epochs: 5
+  num_mini_batches: 4
+  clip_param: 0.2
+  gamma: 0.99
+  lam: 0.95
+  value_loss_coef: 1.0
+  entropy_coef: 0.005
+  learning_rate: 1.0e-3
+  max_grad_norm: 1.0
+  optimizer: adamw
+  use_clipped_value_loss: true
+  schedule: adaptive
+  desired_kl: 0.01

@@ -1,0 +1,38 @@
+# S2, precision-guided swing generation: S1 plus the sparse hit reward at each scheduled
+# instant (six per episode), swing-style shaping (y_align, hold), energy and collision costs;
+# face_the_net and target_approach weights lowered. The swing tolerances start loose and are
+# tightened by the curriculum below. Resumes from the S1 checkpoint (resume=<s1 run>).
+# A delta over s1: only what changes is written.
+defaults:
+  - s1
+  - _self_
+
+name: s2
+previous: s1
+
+# SigmaCurriculum (badminton_rl/rewards/curriculum.py): sigma_p 2.0 -> 0.1 m^2, sigma_r 8.0 ->
+# 1.0 rad. mode: iteration (start/end count iterations from the start of this stage) or success
+# (threshold/num_levels/patience; the env reports the success rate).
+curriculum:
+  term: swing
+  mode: iteration
+  schedule: geometric
+  sigma_p: [2.0, 0.1]
+  sigma_r: [8.0, 1.0]
+  start: 500
+  end: 3000
+  threshold: 0.6
+  num_levels: 10
+  patience: 50
+
+rewards:
+  face_the_net: {weight: 5.0}
+  target_approach: {weight: 15.0}
+  # r_hit (sigma_p/sigma_r here are the loose start; the curriculum owns them during S2)
+  swing: {weight: 4000.0, params: {sigma_p: 2.0, sigma_r: 8.0, sigma_v: 3.0}}
+  y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
+  # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
+  hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}
+  # r_global
+  energy: {weight: -0.01}
+  collision: {weight: -10.0, params: {threshold: 1.0}}

@@ -1,0 +1,22 @@
+# S3, task-focused refinement: S2 minus the gait-shaping terms and the target approach (they
+# interfere with the hitting objective), a stronger torque-limit cost, the swing tolerances
+# fixed at their tight values, and domain randomisation and observation noise on for sim2real.
+# Resumes from the S2 checkpoint (resume=<s2 run>). A delta over s2 (weight: null drops a term).
+defaults:
+  - s2
+  - _self_
+
+name: s3
+previous: s2
+domain_rand: true
+obs_noise: true
+curriculum: null
+
+rewards:
+  feet_height: {weight: null}
+  feet_distance: {weight: null}
+  sym_contact_forces: {weight: null}
+  sym_step: {weight: null}
+  target_approach: {weight: null}
+  dof_torque_limit: {weight: -0.5}
+  swing: {params: {sigma_p: 0.1, sigma_r: 1.0}}

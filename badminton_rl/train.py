@@ -34,6 +34,8 @@ def run(cfg: DictConfig, log_dir: str) -> dict:
     env_cfg.log_interval = int(cfg.agent.num_steps_per_env)
     env = BadmintonEnv(env_cfg)
     runner = BadmintonRunner(env, agent_cfg(cfg), log_dir=log_dir, device=str(env.device))
+    runner.run_config = to_plain(cfg)
+    runner.stage_name = str(cfg.stage.name)
     if cfg.resume:
         load_cfg = None
         if cfg.get("resume_reset_optimizer", False):

@@ -20,7 +20,8 @@ def approx(value: torch.Tensor, expected) -> None:
 
 
 def axis_angle_quat(axis: tuple[float, float, float], angle: float) -> torch.Tensor:
-    a = torch.tensor(axis) / torch.tensor(axis).norm()
+    a = torch.tensor(axis, dtype=torch.float32)
+    a = a / a.norm()
     return torch.cat((torch.tensor([math.cos(angle / 2)]), a * math.sin(angle / 2)))
 
 

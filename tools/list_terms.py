@@ -51,9 +51,11 @@ def format_table(stage: Any, dt: float) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r[:-1], widths)) + "  " + r[-1] for r in rows]
     lines.insert(1, "-" * len(lines[0]))
-    head = [f"stage {stage.name}: {len(manager.term_names)} terms, dt = {dt:g} s, "
-            f"reward per step = sum weight*dt*term; previous = {stage.get('previous')}, "
-            f"domain_rand = {stage.get('domain_rand')}, obs_noise = {stage.get('obs_noise')}"]
+    title = (f"stage {stage.name}: {len(manager.term_names)} terms, dt = {dt:g} s, "
+             f"reward per step = sum weight*dt*term")
+    flags = (f"previous = {stage.get('previous')}, domain_rand = {stage.get('domain_rand')}, "
+             f"obs_noise = {stage.get('obs_noise')}")
+    head = [title, flags]
     curriculum = SigmaCurriculum.from_stage(stage)
     if curriculum is not None:
         c = curriculum.cfg

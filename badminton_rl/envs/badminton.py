@@ -15,6 +15,7 @@ terminations, randomisation) and ``rewards/``. One control step (0.02 s):
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import torch
@@ -23,6 +24,7 @@ from tensordict import TensorDict
 
 from badminton_rl.envs.config import EnvConfig
 from badminton_rl.envs.datasets import load_or_generate
+from badminton_rl.envs.stage import build_stage
 from badminton_rl.envs.hitlog import HitLog
 from badminton_rl.math3d import quat_from_yaw
 from badminton_rl.mdp import observations as obs_mod
@@ -32,7 +34,6 @@ from badminton_rl.mdp.state import MdpState
 from badminton_rl.mdp.targets import TargetSchedule
 from badminton_rl.mdp.terminations import fallen
 from badminton_rl.mdp.timers import FeetTimers
-from badminton_rl.rewards import build_stage
 from badminton_rl.sim.simulator import BatchedSim
 
 OBS_GROUPS = {"actor": ["policy"], "critic": ["critic"]}
@@ -111,6 +112,7 @@ class BadmintonEnv(VecEnv):
         time_out = self.schedule.done(self.episode_length_buf) & ~fell & ~invalid
         dones = fell | invalid | time_out
         self.hitlog.end_episodes(dones, fell, invalid, self.rewards)
+        self.step_state, self.last_fell, self.last_invalid = state, fell, invalid
         self._reset(dones)
         self._state = self._read_state()
         self._obs = self._observe(self._state, dones)
@@ -194,10 +196,32 @@ class BadmintonEnv(VecEnv):
             sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"))
             for k, v in sig.items():
                 log[f"Curriculum/{k}"] = float(v)
-            self.rewards.set_params("swing", **sig)
+            if self.curriculum.term in self.rewards.term_names:
+                self.rewards.set_params(self.curriculum.term, **sig)
         self._steps_since_flush = 0
         self._flush_wall = now
         return log
+
+    def deploy_metadata(self) -> dict:
+        """What a robot-side loop needs to rebuild observations and apply actions."""
+        from badminton_rl.sim import robot_spec
+
+        i = self.info
+        return {
+            "obs_variant": self.cfg.obs.variant,
+            "obs_config": dataclasses.asdict(self.cfg.obs),
+            "actor_layout": obs_mod.actor_layout(self.cfg.obs),
+            "critic_layout": obs_mod.critic_layout(),
+            "joint_names": list(i.joint_names),
+            "action_scale": self.cfg.action_scale,
+            "clip_actions": self.cfg.clip_actions,
+            "home_joint_pos": i.default_joint_pos.tolist(),
+            "joint_pos_limits": i.joint_pos_limits.tolist(),
+            "joint_torque_limits": i.joint_torque_limits.tolist(),
+            "pd_gains": {j: list(robot_spec.PD_GAINS_BY_JOINT[j]) for j in i.joint_names},
+            "control_dt": self.dt,
+            "physics_dt": self.sim.cfg.dt,
+        }
 
     # ------------------------------------------------------------------ checkpoint helpers
     def state_dict(self) -> dict:
@@ -209,4 +233,5 @@ class BadmintonEnv(VecEnv):
         self.iteration = int(sd.get("iteration", 0))
         if self.curriculum is not None and sd.get("curriculum") is not None:
             self.curriculum.load_state_dict(sd["curriculum"])
-            self.rewards.set_params("swing", **self.curriculum.current())
+            if self.curriculum.term in self.rewards.term_names:
+                self.rewards.set_params(self.curriculum.term, **self.curriculum.sigmas())

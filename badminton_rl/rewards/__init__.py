@@ -11,6 +11,11 @@ from .manager import LOG_PREFIX, RewardManager
 from .registry import TermSpec, get_term, registered_terms, reward_term
 
 __all__ = [
-    "RewardManager", "SigmaCurriculum", "TermSpec", "LOG_PREFIX", "get_term",
-    "registered_terms", "reward_term",
+    "LOG_PREFIX",
+    "RewardManager",
+    "SigmaCurriculum",
+    "TermSpec",
+    "get_term",
+    "registered_terms",
+    "reward_term",
 ]

@@ -31,7 +31,7 @@ from typing import Any
 
 from ..cfgutil import ConfigError, from_mapping
 
-__all__ = ["SigmaCurriculum", "CurriculumCfg"]
+__all__ = ["CurriculumCfg", "SigmaCurriculum"]
 
 
 @dataclass

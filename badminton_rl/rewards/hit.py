@@ -18,7 +18,7 @@ from ..math3d import angle_between, quat_axis
 from ..mdp.state import MdpState
 from .registry import reward_term
 
-__all__ = ["swing_reward", "swing", "y_align", "hold", "SPEED_CREDIT"]
+__all__ = ["SPEED_CREDIT", "hold", "swing", "swing_reward", "y_align"]
 
 SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
 

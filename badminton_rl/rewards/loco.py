@@ -22,9 +22,19 @@ from ..mdp.state import MdpState
 from .registry import reward_term
 
 __all__ = [
-    "base_height", "base_ang_vel_xy", "base_orientation", "contact_no_vel", "feet_orientation",
-    "feet_no_fly", "feet_height", "feet_distance", "air_land_time", "sym_contact_forces",
-    "sym_step", "face_the_net", "target_approach",
+    "air_land_time",
+    "base_ang_vel_xy",
+    "base_height",
+    "base_orientation",
+    "contact_no_vel",
+    "face_the_net",
+    "feet_distance",
+    "feet_height",
+    "feet_no_fly",
+    "feet_orientation",
+    "sym_contact_forces",
+    "sym_step",
+    "target_approach",
 ]
 
 

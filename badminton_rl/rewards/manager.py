@@ -10,8 +10,8 @@ rate, and a sparse one (``swing``, active in one step) is worth ``w * dt`` per e
 (4000 * 0.02 = 80 per hit at the peak of r_swing).
 
 Logging: ``last_terms`` holds this step's weighted, dt-scaled per-term values; per-world
-episode sums of the same values are accumulated and :meth:`reset` returns their mean over the
-worlds being reset, keyed ``Episode_Reward/<term>``. That is the plain mean episode sum
+episode sums of the same values are accumulated in ``episode_sums`` (N, T) and :meth:`reset`
+returns their mean over the worlds being reset, keyed ``Episode_Reward/<term>``. That is the plain mean episode sum
 (not legged_gym's division by the maximal episode length in seconds): the values of all
 terms add up to the mean episode return of those worlds, whatever the episode lengths.
 """
@@ -29,7 +29,7 @@ from ..cfgutil import ConfigError, to_plain
 from ..mdp.state import MdpState
 from .registry import REQUIRED, TermSpec, registered_terms
 
-__all__ = ["RewardManager", "LOG_PREFIX"]
+__all__ = ["LOG_PREFIX", "RewardManager"]
 
 LOG_PREFIX = "Episode_Reward/"
 _ENTRY_KEYS = ("weight", "params")
@@ -78,9 +78,10 @@ class RewardManager:
             self._specs[name] = known[name]
             self._weights[name], self._params[name] = parsed
 
-        z = lambda: torch.zeros(self.num_envs, device=self.device)  # noqa: E731
-        self.last_terms: dict[str, torch.Tensor] = {k: z() for k in self._specs}
-        self._episode_sums: dict[str, torch.Tensor] = {k: z() for k in self._specs}
+        self.last_terms: dict[str, torch.Tensor] = {
+            k: torch.zeros(self.num_envs, device=self.device) for k in self._specs}
+        # (N, T), columns in term_names order: one masked_fill_ resets every term of a world
+        self._episode_sums = torch.zeros(self.num_envs, len(self._specs), device=self.device)
 
     @staticmethod
     def _parse_entry(name: str, entry: Any, spec: TermSpec) -> tuple[float, dict] | None:
@@ -134,6 +135,12 @@ class RewardManager:
         return {k: w * self.dt for k, w in self._weights.items()}
 
     @property
+    def episode_sums(self) -> torch.Tensor:
+        """(N, T) per-world sums of ``w * dt * term`` since each world's episode start, columns
+        in ``term_names`` order (the live buffer: read it before :meth:`reset`)."""
+        return self._episode_sums
+
+    @property
     def params(self) -> dict[str, dict[str, Any]]:
         """Current parameters of every term (a copy)."""
         return {k: dict(v) for k, v in self._params.items()}
@@ -167,37 +174,47 @@ class RewardManager:
         n = state.num_envs
         if n != self.num_envs:
             raise ValueError(f"RewardManager built for {self.num_envs} worlds, got a state of {n}")
+        if abs(state.info.control_dt - self.dt) > 1e-9:
+            raise ValueError(f"RewardManager built with dt = {self.dt} s, but the state's "
+                             f"control_dt is {state.info.control_dt} s (pass the policy period)")
         total = torch.zeros(n, device=self.device)
-        for name, spec in self._specs.items():
+        for k, (name, spec) in enumerate(self._specs.items()):
             value = spec.fn(state, **self._params[name])
             if value.shape != (n,):
                 raise ValueError(f"reward term {name!r} returned shape {tuple(value.shape)}, "
                                  f"expected ({n},)")
             weighted = value * (self._weights[name] * self.dt)
             self.last_terms[name] = weighted
-            self._episode_sums[name] += weighted
+            self._episode_sums[:, k] += weighted
             total += weighted
         return total
 
     def reset(self, env_ids: torch.Tensor | Sequence[int] | None = None) -> dict[str, torch.Tensor]:
-        """Mean episode sum per term over ``env_ids`` (long indices; None: all worlds), then
-        zero those sums.
+        """Mean episode sum per term over the worlds being reset, then zero their sums.
 
-        Returns ``{"Episode_Reward/<term>": 0-d tensor}`` (tensors, not floats, so that calling
-        it every step costs no host synchronisation; rsl-rl's logger takes tensors). Empty when
-        ``env_ids`` is empty.
+        ``env_ids``: a bool mask (N,) (no host synchronisation at all), long indices, or None
+        for all worlds. Returns ``{"Episode_Reward/<term>": 0-d tensor}``: tensors, not floats,
+        so that calling it every step costs no host synchronisation (rsl-rl's logger takes
+        tensors). Empty for an empty index list; zeros for an all-False mask.
         """
+        sums = self._episode_sums
         if env_ids is None:
-            env_ids = torch.arange(self.num_envs, device=self.device)
-        elif not isinstance(env_ids, torch.Tensor):
-            env_ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.device)
-        if env_ids.numel() == 0:
-            return {}
-        out = {}
-        for name, sums in self._episode_sums.items():
-            out[LOG_PREFIX + name] = torch.mean(sums[env_ids])
-            sums[env_ids] = 0.0
-        return out
+            means = sums.mean(0)
+            sums.zero_()
+        elif isinstance(env_ids, torch.Tensor) and env_ids.dtype == torch.bool:
+            if env_ids.shape != (self.num_envs,):
+                raise ValueError(f"reset mask must have shape ({self.num_envs},), "
+                                 f"got {tuple(env_ids.shape)}")
+            m = env_ids.to(sums.dtype).unsqueeze(-1)
+            means = (sums * m).sum(0) / m.sum().clamp(min=1.0)
+            sums.masked_fill_(env_ids.unsqueeze(-1), 0.0)
+        else:
+            ids = torch.as_tensor(env_ids, dtype=torch.long, device=self.device)
+            if ids.numel() == 0:
+                return {}
+            means = sums[ids].mean(0)
+            sums[ids] = 0.0
+        return {LOG_PREFIX + name: v for name, v in zip(self._specs, means.unbind())}
 
 
 def _check_params(term: str, spec: TermSpec, given: Mapping[str, Any]) -> None:

@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import torch
 
-__all__ = ["TermSpec", "reward_term", "get_term", "registered_terms", "REQUIRED"]
+__all__ = ["REQUIRED", "TermSpec", "get_term", "registered_terms", "reward_term"]
 
 Kind = Literal["reward", "cost"]
 REQUIRED = inspect.Parameter.empty  # default of a parameter the config must give

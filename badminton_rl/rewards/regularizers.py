@@ -14,8 +14,16 @@ from ..mdp.state import MdpState
 from .registry import reward_term
 
 __all__ = [
-    "action_rate", "dof_pos_limit", "dof_vel_limit", "dof_torque_limit", "dof_acc", "dof_vel",
-    "dof_torque", "momentum_positive", "energy", "collision",
+    "action_rate",
+    "collision",
+    "dof_acc",
+    "dof_pos_limit",
+    "dof_torque",
+    "dof_torque_limit",
+    "dof_vel",
+    "dof_vel_limit",
+    "energy",
+    "momentum_positive",
 ]
 
 

@@ -23,6 +23,19 @@ class BadmintonRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu"):
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.train_seconds = 0.0  # learning-loop wall time, summed over resumed runs
+        self.run_config: dict = {}  # the resolved config of this run (stored in checkpoints)
+        self.stage_name = "unnamed"
+        self.stage_history: list[dict] = []  # finished stages of the checkpoint we resumed
+        self._stage_start_iter = 0
+        self._stage_start_seconds = 0.0
+
+    def _stages(self) -> list[dict]:
+        dev = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
+        cur = {"stage": self.stage_name, "start_iteration": self._stage_start_iter,
+               "iterations": self.current_learning_iteration - self._stage_start_iter,
+               "seconds": self.train_seconds - self._stage_start_seconds,
+               "num_envs": int(self.env.num_envs), "device": dev}
+        return self.stage_history + [cur]
 
     def obs_sizes(self) -> dict[str, int]:
         obs = self.env.get_observations()
@@ -36,7 +49,11 @@ class BadmintonRunner(OnPolicyRunner):
         data["iter"] = self.current_learning_iteration
         env_sd = self.env.state_dict() if hasattr(self.env, "state_dict") else {}
         data["infos"] = {"obs_sizes": self.obs_sizes(), "env": env_sd,
-                         "train_seconds": float(self.train_seconds), **(infos or {})}
+                         "num_actions": int(self.env.num_actions),
+                         "train_seconds": float(self.train_seconds),
+                         "config": self.run_config, "stages": self._stages(),
+                         "deploy": self.env.deploy_metadata()
+                         if hasattr(self.env, "deploy_metadata") else {}, **(infos or {})}
         save_atomic(data, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
@@ -49,6 +66,17 @@ class BadmintonRunner(OnPolicyRunner):
         if hasattr(self.env, "load_state_dict") and infos.get("env"):
             self.env.load_state_dict(infos["env"])
         self.train_seconds = float(infos.get("train_seconds", 0.0))
+        stages = list(infos.get("stages") or [])
+        # the same stage resumed (a chunk of a long run) continues its record; a new stage
+        # starts a new one
+        if stages and stages[-1].get("stage") == self.stage_name:
+            last = stages.pop()
+            self._stage_start_iter = int(last["start_iteration"])
+            self._stage_start_seconds = self.train_seconds - float(last["seconds"])
+        else:
+            self._stage_start_iter = self.current_learning_iteration
+            self._stage_start_seconds = self.train_seconds
+        self.stage_history = stages
         return infos
 
     # ------------------------------------------------------------------ training loop

@@ -149,7 +149,7 @@ def _refine_scalar(s0: tuple, z1: float, h: float, k: float, prm: SearchParams) 
         else:
             hi = tau
         nxt = tau - g / s[5] if s[5] < 0.0 else -1.0
-        if not lo < nxt < hi:
+        if not lo <= nxt <= hi:  # inclusive: a converged tau must stay put
             nxt = 0.5 * (lo + hi)
         done = abs(nxt - tau) < 1e-12
         tau = nxt
@@ -294,7 +294,7 @@ def _refine_batch(status: torch.Tensor, found: torch.Tensor, t: torch.Tensor, p0
         vz = v[:, 2]
         nxt = torch.where(vz < 0, tau - g / torch.where(vz < 0, vz, -torch.ones_like(vz)),
                           -torch.ones_like(tau))
-        ok = (nxt > lo) & (nxt < hi)
+        ok = (nxt >= lo) & (nxt <= hi)
         tau = torch.where(ok, nxt, 0.5 * (lo + hi))
     p, v = _rk4_batch(p0, v0, tau, k)
     nan = torch.full_like(p, torch.nan)

@@ -102,7 +102,7 @@
   </default>
 
   <worldbody>
-    <body name="pelvis" pos="0 0 0.69" childclass="humanoid21">
+    <body name="pelvis" pos="0 0 0.69635" childclass="humanoid21">
       <freejoint name="floating_base"/>
       <!-- 2 hip_pitch motors (a244) + structure. -->
       <geom name="pelvis" type="box" size="0.065 0.11 0.06" mass="4.0"/>
@@ -168,11 +168,11 @@
       </body>
 
       <!-- ===== upper body ===== -->
-      <body name="torso" pos="0 0 0.08">
+      <body name="torso" pos="0 0 0.09">
         <joint name="waist_yaw" class="waist_yaw"/>
         <!-- battery, computer, 2 shoulder_pitch motors (a96) -->
-        <geom name="torso" type="box" pos="0 0 0.16" size="0.075 0.11 0.14" mass="7.0"/>
-        <geom name="head" type="sphere" pos="0 0 0.41" size="0.09" mass="0.9"/>
+        <geom name="torso" type="box" pos="0 0 0.15" size="0.075 0.11 0.15" mass="7.0"/>
+        <geom name="head" type="sphere" pos="0 0 0.42" size="0.09" mass="0.9"/>
 
         <!-- left arm -->
         <body name="left_shoulder_pitch_link" pos="0 0.15 0.27">
@@ -212,10 +212,11 @@
                 <!--
                   Racket, welded in the hand (no joint). Racket frame: origin at the grip point
                   (hand centre), x along the shaft from handle to head, z = face normal.
-                  In the forearm frame the shaft points along +x (forward when the arm hangs),
-                  perpendicular to the forearm in the elbow's flexion plane, and the face normal
-                  points along the forearm (elbow to hand): with the forearm held forward the
-                  racket stands up with its face toward +x (a cocked-wrist ready grip).
+                  The face normal points along the forearm (elbow to hand); the shaft is
+                  perpendicular to the forearm, turned 0.5 rad from the elbow's flexion plane
+                  toward the body (forearm frame: x = (cos 0.5, sin 0.5, 0), z = (0, 0, -1)).
+                  With the forearm held forward the racket stands up, leaning 0.5 rad inward,
+                  with its face toward +x (a cocked-wrist ready grip).
                   0.67 m long: butt at x = -0.08, throat at 0.36, head centre at 0.475, tip at 0.59.
                 -->
                 <body name="racket" pos="0 0 -0.2" xyaxes="0.8776 0.4794 0 0.4794 -0.8776 0">
@@ -277,4 +278,20 @@
     <framelinvel name="right_foot_linvel" objtype="site" objname="right_foot"/>
     <subtreelinvel name="com_linvel" body="pelvis"/>
   </sensor>
+
+  <!-- Ready stance: knees bent 0.5 rad, feet flat under the hips (0.17 m apart), racket held up
+       in front with its face toward +x. Pelvis height = the height at which the soles just
+       touch the floor. ctrl = the home joint angles (joint order = actuator order). -->
+  <keyframe>
+    <key name="home"
+         qpos="0 0 0.680598138 0.999995992 -0.000427983497 -0.00279861565 -1.19776611e-06
+               -0.258297016 -0.00152274781 0.000391448667 0.662073403 -0.397334439 0.00241328319
+               -0.258417274 -0.00149913448 0.000385170686 0.660871272 -0.396021511 0.00238898185
+               -2.91815605e-08
+               -0.182463586 0.238342464 -0.0196953863 0.890751291
+               -0.128622461 -0.335243558 -0.0483102906 1.28571707"
+         ctrl="-0.25 0 0 0.5 -0.25 0  -0.25 0 0 0.5 -0.25 0
+               0
+               -0.2 0.25 0 0.9  -0.15 -0.35 -0.1 1.3"/>
+  </keyframe>
 </mujoco>

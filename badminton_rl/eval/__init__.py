@@ -1,0 +1,1 @@
+"""Evaluation and experiments: hit statistics of a policy on held-out targets."""

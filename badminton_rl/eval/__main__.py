@@ -1,0 +1,73 @@
+"""``python -m badminton_rl.eval``: a policy on N held-out targets, JSON report.
+
+    python -m badminton_rl.eval --policy policies/target_known/policy.pt --targets 1000 \\
+        --device cuda --num-envs 1024 --out outputs/eval_target_known.json [hydra overrides]
+
+Defaults: stage s3's conditions (domain randomisation and observation noise on), targets from a
+dataset made with another seed than training (``--dataset-seed 1``, cached in data/).
+Extra arguments are Hydra overrides of ``conf/train.yaml`` (e.g. ``stage=s2`` or
+``env.domain_rand.push=false``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from badminton_rl.sim.simulator import REPO_ROOT
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--targets", type=int, default=1000)
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--num-envs", type=int, default=None)
+    ap.add_argument("--dataset-seed", type=int, default=1)
+    ap.add_argument("--dataset-raw", type=int, default=2_000_000)
+    ap.add_argument("--stage", default="s3")
+    ap.add_argument("--out", default="outputs/eval.json")
+    ap.add_argument("overrides", nargs="*")
+    a = ap.parse_args(argv)
+
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+
+    path = Path(a.policy)
+    if not path.is_file():
+        raise SystemExit(f"policy file not found: {path}")
+    meta_path = path.with_name("metadata.json")
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
+    overrides = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
+                 f"env.dataset.seed={a.dataset_seed}", f"env.dataset.n_raw={a.dataset_raw}",
+                 f"env.dataset.path=data/targets_seed{a.dataset_seed}.pt"]
+    if meta.get("obs_variant"):
+        overrides.append(f"obs={meta['obs_variant']}")
+    with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
+        cfg = compose("train", overrides=overrides + list(a.overrides))
+    env = BadmintonEnv(env_config_from_hydra(cfg))
+    want = (meta.get("obs_sizes") or {}).get("policy")
+    have = int(env.get_observations()["policy"].shape[-1])
+    if want is not None and int(want) != have:
+        raise SystemExit(f"policy expects a {want}-D observation, this env gives {have}-D")
+    policy = torch.jit.load(str(path), map_location=env.device).eval()
+    from badminton_rl.eval.hits import evaluate
+
+    report = evaluate(env, policy, a.targets)
+    report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
+                   "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
+                   "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(report, indent=2))
+    print(json.dumps({k: report[k] for k in ("targets", "success_rate", "falls_per_episode")},
+                     indent=None), f"-> {a.out}")
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Run a policy on held-out targets and report the paper's hit metrics.
+
+Success at a scheduled instant: racket-centre position error < 0.10 m and racket-normal error
+< 0.2 rad. The report has the success rate, mean and percentiles of both errors, racket speed at
+impact (norm and along the target normal), falls per episode, and energy (sum |tau * qd| dt) and
+torque (sum tau^2 dt) per hit, averaged over the whole run.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import torch
+
+from badminton_rl.mdp.terminations import fallen
+
+
+def _stats(x: torch.Tensor) -> dict[str, float]:
+    if x.numel() == 0:
+        return {}
+    q = torch.quantile(x.double(), torch.tensor([0.5, 0.9, 0.95, 0.99], dtype=torch.float64))
+    return {"mean": x.mean().item(), "std": x.std().item() if x.numel() > 1 else 0.0,
+            "p50": q[0].item(), "p90": q[1].item(), "p95": q[2].item(), "p99": q[3].item(),
+            "max": x.max().item()}
+
+
+@torch.inference_mode()
+def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
+             progress: bool = True) -> dict[str, Any]:
+    """Step ``env`` with ``policy`` (obs tensor -> action tensor) until ``n_targets`` instants."""
+    dev = env.device
+    obs = env.get_observations()
+    pos, ori, speed, speed_n = [], [], [], []
+    energy = torch.zeros((), device=dev)
+    torque = torch.zeros((), device=dev)
+    episodes = falls = invalid = 0
+    steps, hits = 0, 0
+    max_steps = max_steps or 50 * env.max_episode_length
+    t0 = time.perf_counter()
+    while hits < n_targets and steps < max_steps:
+        actions = policy(obs["policy"].to(dev))
+        obs, _, dones, extras = env.step(actions)
+        steps += 1
+        last = env.hitlog.last
+        m = last["mask"]
+        s = env.step_state
+        energy += (s.robot.joint_torque * s.robot.joint_vel).abs().sum() * env.dt
+        torque += s.robot.joint_torque.square().sum() * env.dt
+        if m.any():
+            pos.append(last["pos_err"][m])
+            ori.append(last["ori_err"][m])
+            speed.append(last["speed"][m])
+            speed_n.append(last["speed_normal"][m])
+            hits += int(m.sum())
+        episodes += int(dones.sum())
+        falls += int(env.last_fell.sum())
+        invalid += int(env.last_invalid.sum())
+        if progress and steps % 250 == 0:
+            print(f"  [eval] step {steps}: {hits}/{n_targets} instants, {episodes} episodes, "
+                  f"{falls} falls", flush=True)
+    cat = lambda xs: torch.cat(xs)[:n_targets].cpu() if xs else torch.zeros(0)  # noqa: E731
+    pe, oe, sp, sn = cat(pos), cat(ori), cat(speed), cat(speed_n)
+    ok = (pe < 0.10) & (oe < 0.2)
+    n = int(pe.numel())
+    return {
+        "targets": n,
+        "success_rate": ok.float().mean().item() if n else 0.0,
+        "position_error_m": _stats(pe),
+        "normal_error_rad": _stats(oe),
+        "swing_speed_mps": _stats(sp),
+        "swing_speed_along_normal_mps": _stats(sn),
+        "episodes_ended": episodes,
+        "falls": falls,
+        "falls_per_episode": falls / max(episodes, 1),
+        "episodes_with_fall_fraction": falls / max(episodes, 1),
+        "invalid_physics_resets": invalid,
+        "energy_per_hit_J": energy.item() / max(hits, 1),
+        "torque_sq_per_hit": torque.item() / max(hits, 1),
+        "env_steps": steps * env.num_envs,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+__all__ = ["evaluate", "fallen"]

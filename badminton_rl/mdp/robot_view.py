@@ -54,7 +54,9 @@ class RobotView:
                               dtype=torch.float32, device=dev)
         vel = torch.tensor([robot_spec.joint_speed_limit(n) for n in names],
                            dtype=torch.float32, device=dev)
-        home = sim.home_qpos[self.qadr].clone()
+        # the default joint positions are the keyframe's PD targets (its ctrl): the keyframe's
+        # qpos is the pose those targets settle to under gravity (knees sag a little)
+        home = sim.home_ctrl[self.act_ids].clone()
         hold = home.clone()
         for j, v in cfg.hold_pose.items():
             hold[names.index(j)] = v

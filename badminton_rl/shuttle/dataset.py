@@ -24,6 +24,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -57,8 +58,10 @@ PAPER_BAND = (1.5, 1.6)
 
 STEP_FRACTION = 0.1  # RK4 step as a fraction of the local time scale; 0.1 keeps errors < 0.1 mm
 T_MAX = 10.0  # s, flights still airborne above z* after this are dropped
+_CPU_CHUNK = 1 << 17
 _COMPACT_FRACTION = 0.2  # drop finished flights from the working set when they exceed this share
 _NEWTON_ITERS = 3
+_SAMPLE_GROUP = 8  # 50 Hz samples buffered per write (cache-friendlier (n, T, 3) writes)
 _TENSOR_FIELDS = ("hit_pos", "hit_time", "hit_quat", "hit_vel", "launch_pos", "launch_vel",
                   "L", "flight_pos", "flight_len")
 
@@ -196,8 +199,8 @@ def _sample_launch(n_raw: int, seed: int, ranges: dict, L: float, alpha_range, b
 class _RK4:
     """RK4 of many flights on rows ``(px, py, pz, vx, vy, vz, t)``; no allocation per step."""
 
-    def __init__(self, capacity: int, device) -> None:
-        self.buf = torch.empty(14, capacity, device=device)
+    def __init__(self, capacity: int, device, dtype: torch.dtype = torch.float32) -> None:
+        self.buf = torch.empty(14, capacity, device=device, dtype=dtype)
 
     @staticmethod
     def _accel(vx, vy, vz, nil, ax, ay, az, tmp) -> None:
@@ -291,102 +294,105 @@ def _refine(ev: torch.Tensor, rk: _RK4) -> tuple[torch.Tensor, torch.Tensor]:
     return valid, s1
 
 
-def _intercept(p0, v0, length, z_hit, box, min_time, chunk_size, progress):
-    """Interceptions of the raw flights: (index (k,), state (7, k)) of the kept ones."""
-    n, device = p0.shape[0], p0.device
+def _intercept_chunk(p0, v0, length, z_hit, box, min_time) -> tuple[torch.Tensor, torch.Tensor]:
+    """Kept interceptions of one chunk of flights: (row index (k,), state (7, k))."""
+    m, device = p0.shape[0], p0.device
     (xlo, xhi), (ylo, yhi) = box["x"], box["y"]
-    cap = min(chunk_size, n)
-    rk = _RK4(cap, device)
-    sa, sb = torch.empty(7, cap, device=device), torch.empty(7, cap, device=device)
-    par = torch.empty(2, cap, device=device)  # nil, z*
-    gid = torch.empty(cap, dtype=torch.long, device=device)
-    out_idx, out_state = [], []
-    bar = tqdm(total=n, unit="flight", disable=not progress, desc="shuttle flights")
-    for start in range(0, n, chunk_size):
-        stop = min(start + chunk_size, n)
-        m = stop - start
-        sa[0:3, :m] = p0[start:stop].T
-        sa[3:6, :m] = v0[start:stop].T
-        sa[6, :m] = 0.0
-        torch.reciprocal(length[start:stop], out=par[0, :m]).neg_()
-        par[1, :m] = z_hit[start:stop]
-        gid[:m] = torch.arange(start, stop, device=device)
-        # a flight below z* and descending can never reach z* again (v_z never turns upward)
-        dead = (sa[2, :m] < par[1, :m]) & (sa[5, :m] <= 0)
-        events = []
-        while m > 0:
-            s0, s1, nil, zh = sa[:, :m], sb[:, :m], par[0, :m], par[1, :m]
-            h = rk.step(s0, s1, nil)
-            below = (s1[2] < zh) & (s1[5] <= 0)
-            ev = below & ~dead & (s1[6] >= min_time)
-            if ev.any():
-                k = ev.nonzero().squeeze(1)
-                events.append((gid[:m][k], torch.cat((s0[:, k], h[k][None], s1[2:3, k],
-                                                      s1[5:6, k], par[:, :m][:, k]))))
-            # x and y are monotonic: a flight beyond the box and moving away cannot come back
-            x, y, vx, vy = s1[0], s1[1], s1[3], s1[4]
-            dead |= below | (s1[6] > T_MAX)
-            dead |= ((x < xlo) & (vx <= 0)) | ((x > xhi) & (vx >= 0))
-            dead |= ((y < ylo) & (vy <= 0)) | ((y > yhi) & (vy >= 0))
-            sa, sb = sb, sa
-            n_dead = int(dead.sum())
-            if n_dead == m:
-                break
-            if n_dead > _COMPACT_FRACTION * m:
-                keep = (~dead).nonzero().squeeze(1)
-                m = keep.shape[0]
-                sa[:, :m] = sa[:, keep]
-                par[:, :m] = par[:, keep]
-                gid[:m] = gid[keep]
-                dead = torch.zeros(m, dtype=torch.bool, device=device)
-        if events:
-            idx = torch.cat([e[0] for e in events])
-            valid, s = _refine(torch.cat([e[1] for e in events], dim=1), rk)
-            keep = (valid & (s[6] >= min_time) & (s[0] >= xlo) & (s[0] <= xhi)
-                    & (s[1] >= ylo) & (s[1] <= yhi))
-            out_idx.append(idx[keep])
-            out_state.append(s[:, keep])
-        bar.update(stop - start)
-    bar.close()
-    if not out_idx:
+    rk = _RK4(m, device)
+    sa, sb = torch.empty(7, m, device=device), torch.empty(7, m, device=device)
+    sa[0:3], sa[3:6], sa[6] = p0.T, v0.T, 0.0
+    par = torch.stack((-1.0 / length, z_hit))  # nil = -1/L, z*
+    gid = torch.arange(m, device=device)
+    # a flight below z* and descending can never reach z* again (v_z never turns upward)
+    dead = (sa[2] < par[1]) & (sa[5] <= 0)
+    events = []
+    while m > 0:
+        s0, s1, nil, zh = sa[:, :m], sb[:, :m], par[0, :m], par[1, :m]
+        h = rk.step(s0, s1, nil)
+        below = (s1[2] < zh) & (s1[5] <= 0)
+        ev = below & ~dead & (s1[6] >= min_time)
+        if ev.any():  # the step that ends below z* holds the crossing: keep its start state
+            k = ev.nonzero().squeeze(1)
+            events.append((gid[:m][k], torch.cat((s0[:, k], h[k][None], s1[2:3, k],
+                                                  s1[5:6, k], par[:, :m][:, k]))))
+        # x and y are monotonic: a flight beyond the box and moving away cannot come back
+        x, y, vx, vy = s1[0], s1[1], s1[3], s1[4]
+        dead |= below | (s1[6] > T_MAX)
+        dead |= ((x < xlo) & (vx <= 0)) | ((x > xhi) & (vx >= 0))
+        dead |= ((y < ylo) & (vy <= 0)) | ((y > yhi) & (vy >= 0))
+        sa, sb = sb, sa
+        n_dead = int(dead.sum())
+        if n_dead == m:
+            break
+        if n_dead > _COMPACT_FRACTION * m:  # drop finished flights from the working set
+            keep = (~dead).nonzero().squeeze(1)
+            m = keep.shape[0]
+            sa[:, :m] = sa[:, keep]
+            par[:, :m] = par[:, keep]
+            gid[:m] = gid[keep]
+            dead = torch.zeros(m, dtype=torch.bool, device=device)
+    if not events:
         return torch.empty(0, dtype=torch.long, device=device), torch.empty(7, 0, device=device)
-    idx, state = torch.cat(out_idx), torch.cat(out_state, dim=1)
-    order = idx.argsort()
-    return idx[order], state[:, order]
+    idx = torch.cat([e[0] for e in events])
+    valid, s = _refine(torch.cat([e[1] for e in events], dim=1), rk)
+    keep = (valid & (s[6] >= min_time) & (s[0] >= xlo) & (s[0] <= xhi)
+            & (s[1] >= ylo) & (s[1] <= yhi))
+    order = idx[keep].argsort()
+    return idx[keep][order], s[:, keep][:, order]
 
 
-def _sample_flights(p0, v0, length, hit_time) -> tuple[torch.Tensor, torch.Tensor]:
-    """Flights at t = SAMPLE_DT * k up to their interception: (n, T, 3) and lengths (n,)."""
-    n, device = p0.shape[0], p0.device
-    flight_len = (hit_time.double() / SAMPLE_DT).floor().long() + 1
-    if n == 0:
-        return torch.empty(0, 1, 3, device=device), flight_len
-    n_samples = int(flight_len.max())
-    order = flight_len.argsort(descending=True, stable=True)  # active flights form a prefix
-    lens = flight_len[order]
-    active = (lens[None] > torch.arange(n_samples, device=device)[:, None]).sum(1).tolist()
+def _sample_block(out, p0, v0, length, flight_len) -> None:
+    """Write flights at t = SAMPLE_DT * k into ``out`` (n, T, 3), padded past ``flight_len``."""
+    n, n_samples, device = p0.shape[0], out.shape[1], p0.device
+    order = flight_len.argsort(descending=True, stable=True)  # the flights still going: a prefix
+    counts = torch.bincount(flight_len, minlength=n_samples + 1)
+    active = (n - counts.cumsum(0)).tolist()  # active[k]: flights with more than k samples
     rk = _RK4(n, device)
     sa, sb = torch.empty(7, n, device=device), torch.empty(7, n, device=device)
     sa[0:3], sa[3:6], sa[6] = p0[order].T, v0[order].T, 0.0
     nil = -1.0 / length[order]
-    samples = torch.empty(n_samples, 3, n, device=device)
-    for k, m in enumerate(active):
-        samples[k, :, :m] = sa[0:3, :m]
+    samples = torch.empty(n, n_samples, 3, device=device)  # rows in ``order``
+    group = torch.empty(_SAMPLE_GROUP, 3, n, device=device)  # a few steps, written together
+    for k in range(n_samples):  # sa holds t = k * SAMPLE_DT for the first active[k] flights
+        group[k % _SAMPLE_GROUP, :, :active[k]] = sa[0:3, :active[k]]
+        if k % _SAMPLE_GROUP == _SAMPLE_GROUP - 1 or k == n_samples - 1:
+            k0 = k - k % _SAMPLE_GROUP
+            m = active[k0]  # rows past a flight's end get junk here, overwritten by the padding
+            samples[:m, k0:k + 1] = group[:k + 1 - k0, :, :m].permute(2, 0, 1)
         if k + 1 < n_samples:
-            m_next = active[k + 1]
-            rk.step(sa[:, :m_next], sb[:, :m_next], nil[:m_next], SAMPLE_DT)
+            m = active[k + 1]
+            rk.step(sa[:, :m], sb[:, :m], nil[:m], SAMPLE_DT)
             sa, sb = sb, sa
-    inv = order.argsort()
-    k = torch.minimum(torch.arange(n_samples, device=device)[None], flight_len[:, None] - 1)
-    flight_pos = samples.permute(2, 0, 1)[inv[:, None], k]  # (n, T, 3), padded with the last
-    return flight_pos.contiguous(), flight_len
+    for k in range(1, n_samples):  # rows active[k]:active[k - 1] hold flights of k samples
+        if active[k] < active[k - 1]:
+            samples[active[k]:active[k - 1], k:] = samples[active[k]:active[k - 1], k - 1:k]
+    torch.index_select(samples, 0, order.argsort(), out=out)
+
+
+def _run(jobs, workers: int, bar=None) -> list:
+    """Run the callables ``jobs`` (in order) on ``workers`` threads; torch frees the GIL."""
+    if workers <= 1:
+        results = []
+        for job in jobs:
+            results.append(job())
+            if bar is not None:
+                bar.update(1)
+        return results
+    with ThreadPoolExecutor(workers) as pool:
+        futures = [pool.submit(job) for job in jobs]
+        results = []
+        for f in futures:
+            results.append(f.result())
+            if bar is not None:
+                bar.update(1)
+        return results
 
 
 def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
              L: float = DEFAULT_L, alpha_range: tuple[float, float] | None = None,
              box: dict | None = None, band: tuple[float, float] = PAPER_BAND,
              min_time: float = 0.8, device: str | torch.device = "cpu", progress: bool = True,
-             *, chunk_size: int | None = None) -> TargetDataset:
+             *, chunk_size: int | None = None, workers: int | None = None) -> TargetDataset:
     """Sample ``n_raw`` launches, integrate, keep the flights intercepted in ``box``.
 
     Args:
@@ -395,6 +401,8 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
         box: overrides of ``PAPER_BOX`` (keys x, y; m); band: hitting heights (m).
         min_time: shortest accepted launch-to-interception time (s).
         chunk_size: flights integrated together (cache size on CPU); results do not depend on it.
+        workers: CPU threads, each running whole chunks with one torch op-thread (default
+            ``torch.get_num_threads()``; 1 on CUDA). Results do not depend on it.
     Returns:
         the kept flights, in launch-sample order, on ``device``.
     """
@@ -410,16 +418,43 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
     alpha = None if alpha_range is None else _check_pair("alpha_range", alpha_range, True)
     device = torch.device(device)
     if chunk_size is None:
-        chunk_size = 1 << 17 if device.type == "cpu" else 1 << 22
-    if chunk_size <= 0:
-        raise ValueError(f"chunk_size must be > 0, got {chunk_size}")
+        chunk_size = _CPU_CHUNK if device.type == "cpu" else 1 << 22
+    if workers is None:
+        workers = torch.get_num_threads() if device.type == "cpu" else 1
+    if chunk_size <= 0 or workers <= 0:
+        raise ValueError(f"chunk_size and workers must be > 0, got {chunk_size}, {workers}")
     n_raw = int(n_raw)
 
-    p0, v0, length, z_hit = _sample_launch(n_raw, seed, rng, float(L), alpha, band, device)
-    idx, s = _intercept(p0, v0, length, z_hit, box_, float(min_time), chunk_size, progress)
-    hit_vel = s[3:6].T.contiguous()
-    hit_time = s[6].contiguous()
-    flight_pos, flight_len = _sample_flights(p0[idx], v0[idx], length[idx], hit_time)
+    threads = torch.get_num_threads()
+    if workers > 1:  # one op-thread per worker: no per-op thread barriers (bad on a busy CPU)
+        torch.set_num_threads(1)
+    try:
+        p0, v0, length, z_hit = _sample_launch(n_raw, seed, rng, float(L), alpha, band, device)
+
+        def chunk_job(a: int, b: int):
+            return lambda: _intercept_chunk(p0[a:b], v0[a:b], length[a:b], z_hit[a:b], box_,
+                                            float(min_time))
+
+        bounds = [(a, min(a + chunk_size, n_raw)) for a in range(0, n_raw, chunk_size)]
+        with tqdm(total=len(bounds), unit="chunk", disable=not progress,
+                  desc=f"flights ({n_raw} in {len(bounds)} chunks)") as bar:
+            parts = _run([chunk_job(a, b) for a, b in bounds], workers, bar)
+        idx = torch.cat([i + a for (a, _), (i, _) in zip(bounds, parts)])
+        s = torch.cat([st for _, st in parts], dim=1)
+        hit_vel, hit_time = s[3:6].T.contiguous(), s[6].contiguous()
+        flight_len = (hit_time.double() / SAMPLE_DT).floor().long() + 1
+        n_kept = idx.shape[0]
+        flight_pos = torch.empty(n_kept, int(flight_len.max()) if n_kept else 1, 3, device=device)
+        launch_pos, launch_vel, length = p0[idx], v0[idx], length[idx]
+        cuts = torch.linspace(0, n_kept, workers + 1).long().tolist()
+
+        def sample_job(a: int, b: int):
+            return lambda: _sample_block(flight_pos[a:b], launch_pos[a:b], launch_vel[a:b],
+                                         length[a:b], flight_len[a:b])
+
+        _run([sample_job(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a], workers)
+    finally:
+        torch.set_num_threads(threads)
     meta = {
         "format_version": FORMAT_VERSION, "generator_version": GENERATOR_VERSION,
         "seed": int(seed), "ranges": {k: list(v) for k, v in rng.items()},
@@ -435,7 +470,7 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
     return TargetDataset(
         hit_pos=s[0:3].T.contiguous(), hit_time=hit_time,
         hit_quat=quat_from_z_axis(-hit_vel), hit_vel=hit_vel,
-        launch_pos=p0[idx], launch_vel=v0[idx], L=length[idx],
+        launch_pos=launch_pos, launch_vel=launch_vel, L=length,
         flight_pos=flight_pos, flight_len=flight_len, meta=meta,
     )
 

@@ -80,7 +80,7 @@ class EKFConfig:
     inv_length_std: float = 0.05  # prior std of k (1/m)
     inv_length_bounds: tuple[float, float] = (0.05, 1.0)  # k clipped here after updates (1/m)
     meas_std: float = 0.002  # position measurement noise std per axis (m)
-    accel_psd: float = 0.5  # white-acceleration process noise PSD (m^2/s^3)
+    accel_psd: float = 0.02  # white-acceleration process noise PSD (m^2/s^3)
     inv_length_psd: float = 1e-5  # random-walk PSD of k (1/m^2/s)
     init_samples: int = 5  # measurements in the initial least-squares fit
     init_resid_floor: float = 0.001  # m, model-error std added to meas_std in that fit

@@ -60,8 +60,8 @@ class SimConfig:
     device: str = "cpu"  # "cpu", "cuda" or "cuda:N"
     dt: float = 0.002  # s, physics step (overrides the MJCF's timestep)
     decimation: int = 10  # physics steps per control step (0.02 s control period)
-    nconmax: int = 32  # contacts per world
-    njmax: int = 128  # constraint rows per world
+    nconmax: int = 48  # contacts per world
+    njmax: int = 200  # constraint rows per world
     cuda_graph: bool = True  # capture the decimated step as one CUDA graph (CUDA only)
     refresh: bool = True  # recompute kinematics/sensors after the last substep (no 2 ms lag)
     iterations: int | None = None  # solver iterations (None: keep the MJCF's)

@@ -10,7 +10,7 @@ inv_length_bounds: [0.05, 1.0]  # k is clipped to this range after each update (
 
 # --- noise
 meas_std: 0.002              # mocap position noise std per axis (m)
-accel_psd: 0.5               # white-acceleration process noise PSD (m^2/s^3): unmodelled aerodynamics
+accel_psd: 0.02              # white-acceleration process noise PSD (m^2/s^3): unmodelled aerodynamics
 inv_length_psd: 1.0e-5       # random-walk PSD of k (1/m^2/s)
 
 # --- initialisation and faults

@@ -2,8 +2,8 @@
 # top-level num_envs/device.
 dt: 0.002           # s: PD loop at 500 Hz
 decimation: 10      # policy at 50 Hz
-nconmax: 32         # contacts per world (sized from measurements, see robots/humanoid21/README.md)
-njmax: 128          # constraint rows per world
+nconmax: 48         # contacts per world (max seen in falls: 17, robots/humanoid21/README.md)
+njmax: 200          # constraint rows per world
 cuda_graph: true
 refresh: true
 iterations: null

@@ -14,10 +14,10 @@
   torque clamped at the peak torque of the joint's actuator size (Table II), ctrl clamped to the
   joint range. armature = rotor inertia (kg cm^2) x 25^2 x 1e-4 (kg m^2).
     size   peak N m  armature kg m^2
-    a12    12        0.00719 * 625e-4 = 4.494e-4
-    a96    96        0.0339  * 625e-4 = 2.119e-3
-    a136   136       0.0634  * 625e-4 = 3.963e-3
-    a244   244       0.1734  * 625e-4 = 1.084e-2
+    a12    12        0.00719 * 625e-4 = 4.49375e-4
+    a96    96        0.0339  * 625e-4 = 2.11875e-3
+    a136   136       0.0634  * 625e-4 = 3.9625e-3
+    a244   244       0.1734  * 625e-4 = 1.08375e-2
 -->
 <mujoco model="humanoid21">
   <compiler angle="radian" autolimits="true"/>
@@ -39,7 +39,7 @@
            the joint kinds nested in it set axis, range and the PD gains of Table I
            (kp N m/rad, kv N m s/rad). -->
       <default class="a244">
-        <joint armature="1.084e-2"/>
+        <joint armature="1.08375e-2"/>
         <position forcerange="-244 244"/>
         <default class="hip_pitch">
           <joint axis="0 1 0" range="-2.4 1.0"/>
@@ -51,7 +51,7 @@
         </default>
       </default>
       <default class="a136">
-        <joint armature="3.963e-3"/>
+        <joint armature="3.9625e-3"/>
         <position forcerange="-136 136"/>
         <default class="hip_roll">
           <joint axis="1 0 0"/>
@@ -67,7 +67,7 @@
         </default>
       </default>
       <default class="a96">
-        <joint armature="2.119e-3"/>
+        <joint armature="2.11875e-3"/>
         <position forcerange="-96 96"/>
         <default class="ankle_pitch">
           <joint axis="0 1 0" range="-0.9 0.6"/>
@@ -87,7 +87,7 @@
         </default>
       </default>
       <default class="a12">
-        <joint armature="4.494e-4"/>
+        <joint armature="4.49375e-4"/>
         <position forcerange="-12 12"/>
         <default class="ankle_roll">
           <joint axis="1 0 0" range="-0.35 0.35"/>
@@ -102,10 +102,11 @@
   </default>
 
   <worldbody>
-    <body name="pelvis" pos="0 0 0.69635" childclass="humanoid21">
+    <!-- qpos0: legs straight, soles on the floor (0.06 + 0.30 + 0.30 + 0.055 = 0.715) -->
+    <body name="pelvis" pos="0 0 0.715" childclass="humanoid21">
       <freejoint name="floating_base"/>
       <!-- 2 hip_pitch motors (a244) + structure. -->
-      <geom name="pelvis" type="box" size="0.065 0.11 0.06" mass="4.0"/>
+      <geom name="pelvis" type="box" size="0.065 0.11 0.06" mass="4.1"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
 
       <!-- ===== left leg ===== -->
@@ -222,7 +223,7 @@
                 <body name="racket" pos="0 0 -0.2" xyaxes="0.8776 0.4794 0 0.4794 -0.8776 0">
                   <!-- 0.1 kg, balance point 0.30 m from the butt; swing inertia ~ a real racket -->
                   <inertial pos="0.22 0 0" mass="0.1" diaginertia="0.00025 0.0055 0.0057"/>
-                  <geom name="racket_handle" type="capsule" fromto="-0.08 0 0 0.12 0 0" size="0.014"
+                  <geom name="racket_handle" type="capsule" fromto="-0.066 0 0 0.12 0 0" size="0.014"
                         rgba="0.15 0.15 0.15 1"/>
                   <geom name="racket_shaft" type="capsule" fromto="0.12 0 0 0.36 0 0" size="0.005"
                         rgba="0.15 0.15 0.15 1"/>
@@ -279,17 +280,20 @@
     <subtreelinvel name="com_linvel" body="pelvis"/>
   </sensor>
 
-  <!-- Ready stance: knees bent 0.5 rad, feet flat under the hips (0.17 m apart), racket held up
-       in front with its face toward +x. Pelvis height = the height at which the soles just
-       touch the floor. ctrl = the home joint angles (joint order = actuator order). -->
+  <!-- Ready stance. ctrl = the home joint targets (actuator order = joint order): knees bent
+       0.5 rad, feet flat under the hips (0.17 m apart), racket held up in front with its face
+       toward +x. qpos = the static equilibrium of the PD law at those targets on the floor in
+       scene.xml (joints sagged by gravity, knee +0.16 rad, ankle -0.15 rad; soles 0.6 mm into the
+       floor; pelvis facing +x above the origin), so a reset starts at rest with no transient.
+       Regenerate qpos with the snippet in README.md after changing masses, geometry or gains. -->
   <keyframe>
     <key name="home"
-         qpos="0 0 0.680598138 0.999995992 -0.000427983497 -0.00279861565 -1.19776611e-06
-               -0.258297016 -0.00152274781 0.000391448667 0.662073403 -0.397334439 0.00241328319
-               -0.258417274 -0.00149913448 0.000385170686 0.660871272 -0.396021511 0.00238898185
-               -2.91815605e-08
-               -0.182463586 0.238342464 -0.0196953863 0.890751291
-               -0.128622461 -0.335243558 -0.0483102906 1.28571707"
+         qpos="0 0 0.680493594 0.999995754 -0.000422199179 -0.0028832608 -1.21731551e-06
+               -0.258257197 -0.00151934444 0.000390962919 0.662996466 -0.398123075 0.00239840396
+               -0.258378147 -0.00149617747 0.000384798597 0.661813687 -0.396828696 0.0023745611
+               -7.49811412e-07
+               -0.182455948 0.238342261 -0.0196959735 0.890750488
+               -0.128615294 -0.335244376 -0.0483107979 1.28571725"
          ctrl="-0.25 0 0 0.5 -0.25 0  -0.25 0 0 0.5 -0.25 0
                0
                -0.2 0.25 0 0.9  -0.15 -0.35 -0.1 1.3"/>

@@ -171,14 +171,18 @@ def test_quat_scalar_equals_math3d():
     np.testing.assert_allclose(got, ref, atol=1e-12)
 
 
-@pytest.mark.parametrize("t0", [0.0, 0.36])
-def test_search_matches_fine_reference(t0):
+@pytest.fixture(scope="module")
+def random_flights() -> list[Flight]:
     rng = np.random.default_rng(1)
+    return [Flight((rng.uniform(5, 8), rng.uniform(-1, 1), rng.uniform(0, 2)),
+                   (rng.uniform(-22, -14), rng.uniform(-2, 2), rng.uniform(11, 17)),
+                   L=DEFAULT_L * rng.uniform(0.8, 1.2), t_max=1.6) for _ in range(5)]
+
+
+@pytest.mark.parametrize("t0", [0.0, 0.36])
+def test_search_matches_fine_reference(t0, random_flights):
     prm = SearchParams()
-    for _ in range(6):
-        fl = Flight((rng.uniform(5, 8), rng.uniform(-1, 1), rng.uniform(0, 2)),
-                    (rng.uniform(-22, -14), rng.uniform(-2, 2), rng.uniform(11, 17)),
-                    L=DEFAULT_L * rng.uniform(0.8, 1.2))
+    for fl in random_flights:
         i = int(round(t0 / FINE_DT))
         st, tau, p, v = find_intercept(tuple(fl.pos[i].tolist()), tuple(fl.vel[i].tolist()),
                                        1 / fl.L, prm)

@@ -17,35 +17,38 @@ RATE = 100.0
 SUB = 10  # reference RK4 steps per frame
 
 
-def _frames(p0, v0, L=DEFAULT_L, n=130) -> np.ndarray:
-    """Positions ``(n, 3)`` at t = j / RATE of a fine-step reference flight."""
+def _fine(p0, v0, L=DEFAULT_L, n=130) -> np.ndarray:
+    """Positions ``(n * SUB + 1, 3)`` every ``1 / (RATE * SUB)`` s of a reference flight."""
     pos, _ = rollout(torch.tensor([p0], dtype=torch.float64), torch.tensor([v0], dtype=torch.float64),
                      1 / (RATE * SUB), n * SUB, L)
-    return pos[0, ::SUB].numpy()
+    return pos[0].numpy()
 
 
 def _sequences() -> list[list[tuple[float, np.ndarray]]]:
     """Six measurement streams, each with its own faults (2 mm noise)."""
     rng = np.random.default_rng(0)
-    a = _frames((6.5, 0.3, 1.0), (-18.0, -0.6, 13.0))
-    b = _frames((7.0, -0.5, 1.5), (-16.0, 0.5, 12.0), L=DEFAULT_L * 1.15)
-    c = _frames((5.0, 0.0, 0.3), (-12.0, 0.0, 5.0))  # never reaches the band
-    noisy = [f + rng.normal(0, 0.002, f.shape) for f in (a, b, c)]
+    fine = [_fine((6.5, 0.3, 1.0), (-18.0, -0.6, 13.0)),
+            _fine((7.0, -0.5, 1.5), (-16.0, 0.5, 12.0), L=DEFAULT_L * 1.15),
+            _fine((5.0, 0.0, 0.3), (-12.0, 0.0, 5.0)),  # never reaches the band
+            _fine((7.0, -0.5, 1.5), (-16.0, 0.5, 12.0))]
+    fine = [f + rng.normal(0, 0.002, f.shape) for f in fine]
+    a, b, c, d = (f[::SUB] for f in fine)
     t = np.arange(len(a)) / RATE
-    seqs = [[(t[j], noisy[0][j]) for j in range(len(a))]]  # clean
-    keep = [j for j in range(len(a)) if j < 6 or rng.random() > 0.3]
-    seqs.append([(t[j] + rng.uniform(-2e-3, 2e-3) * (j > 0), noisy[1][j]) for j in keep])
-    s = [(t[j], noisy[0][j]) for j in range(len(a))]
-    s.insert(50, (t[49], noisy[0][49] + 0.01))  # duplicate
-    s.insert(70, (t[60], noisy[0][60]))  # out of order
+    seqs = [[(t[j], a[j]) for j in range(len(a))]]  # clean
+    # dropped frames and time stamps jittered by -2..2 ms (irregular intervals)
+    keep = [j for j in range(len(a) - 1) if j < 6 or rng.random() > 0.3]
+    jit = [int(rng.integers(-2, 3)) if j > 0 else 0 for j in keep]
+    seqs.append([((j * SUB + m) / (RATE * SUB), fine[1][j * SUB + m]) for j, m in zip(keep, jit)])
+    s = [(t[j], a[j]) for j in range(len(a))]
+    s.insert(50, (t[49], a[49] + 0.01))  # duplicate
+    s.insert(70, (t[60], a[60]))  # out of order
     s.insert(90, (t[89] + 0.005, np.array([math.nan, 0, 0])))  # NaN
     seqs.append(s)
-    s = [(t[j], noisy[0][j] + (0.3 if j in (2, 45, 60, 61) else 0.0)) for j in range(len(a))]
-    seqs.append(s)  # outliers, one during initialisation
-    s = [(t[j], noisy[0][j]) for j in range(40)] + [(0.40 + t[j], noisy[1][j]) for j in range(80)]
-    seqs.append(s)  # another shuttle: 5 rejections then a restart
-    s = [(t[j], noisy[2][j]) for j in range(60)] + [(2.0 + t[j], noisy[0][j]) for j in range(60)]
-    seqs.append(s)  # no-intercept flight, long gap, new flight
+    seqs.append([(t[j], a[j] + (0.3 if j in (2, 45, 60, 61) else 0.0)) for j in range(len(a))])
+    # another shuttle: 5 rejections then a restart
+    seqs.append([(t[j], a[j]) for j in range(40)] + [(0.40 + t[j], d[j]) for j in range(80)])
+    # no-intercept flight, long gap, new flight
+    seqs.append([(t[j], c[j]) for j in range(60)] + [(2.0 + t[j], a[j]) for j in range(60)])
     return seqs
 
 

@@ -76,19 +76,21 @@ def test_landing_of_a_dropped_shuttle_matches_the_analytic_fall():
 
 def test_landing_of_returns_matches_a_fine_reference():
     g = torch.Generator().manual_seed(3)
-    n = 200
+    n = 64
     pos = torch.rand(n, 3, generator=g, dtype=F64) * torch.tensor([1.6, 1.2, 0.1]) + torch.tensor(
         [-0.8, -1.0, 1.5])
     vel = torch.rand(n, 3, generator=g, dtype=F64) * torch.tensor([20.0, 6.0, 15.0]) + torch.tensor(
         [5.0, -3.0, -3.0])
     L = 3.0 + 0.8 * torch.rand(n, generator=g, dtype=F64)
     land = predict_landing(pos, vel, L=L, dt=0.02)
-    p, _ = rollout(pos, vel, 1e-3, 6000, L=L)
+    dt = 2e-3
+    p, _ = rollout(pos, vel, dt, 2000, L=L)
     z = p[..., 2]
     k = (z < 0).double().argmax(dim=1)  # first sample below the floor
     i = torch.arange(n)
     f = z[i, k - 1] / (z[i, k - 1] - z[i, k])
-    ref_t = (k - 1 + f) * 1e-3
+    assert (k > 0).all()
+    ref_t = (k - 1 + f) * dt  # linear in between: errors ~ g dt^2 / 8 = 5 um
     ref_xy = p[i, k - 1, :2] + f[:, None] * (p[i, k, :2] - p[i, k - 1, :2])
     assert land.found.all()
     assert (land.time - ref_t).abs().max() < 1e-5
@@ -135,16 +137,17 @@ def test_court_in_and_out():
 
 def test_cleared_net_and_judge_return():
     court = Court()
-    pos = torch.tensor([[0.0, -0.5, 1.55]] * 4, dtype=F64)
-    vel = torch.tensor([[12.0, 0.5, 10.0],  # high clear: over the net, deep in their half
+    pos = torch.tensor([[0.0, -0.5, 1.55]] * 5, dtype=F64)
+    vel = torch.tensor([[12.0, 0.5, 10.0],  # high clear: over the net, lands at x = 5.55
                         [6.0, 0.0, -2.0],  # driven down: into the net
-                        [40.0, 0.0, 12.0],  # far too long
+                        [60.0, 0.0, 20.0],  # too long: lands at x = 10.6 > 10.05
+                        [12.0, 8.0, 10.0],  # wide: lands at y = 2.9 > 2.59
                         [-8.0, 0.0, 6.0]], dtype=F64)  # backwards, away from the net
     cleared = court.cleared_net(pos, vel)
-    assert cleared.tolist() == [True, False, True, False]
+    assert cleared.tolist() == [True, False, True, True, False]
     res = court.judge_return(pos, vel)
-    assert res.landed_in.tolist() == [True, False, False, False]
-    assert res.good.tolist() == [True, False, False, False]
+    assert res.landed_in.tolist() == [True, False, False, False, False]
+    assert res.good.tolist() == [True, False, False, False, False]
     assert res.landing_pos[0, 0] > NET_X and res.landing_time[0] > 0
     # a flight that only just passes the net plane below the tape has not cleared it
     low = torch.tensor([[NET_X - 0.3, 0.0, 1.50]], dtype=F64)

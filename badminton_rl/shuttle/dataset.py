@@ -465,7 +465,7 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
         "sample_dt": SAMPLE_DT, "step_fraction": STEP_FRACTION,
         "interception": "first descending crossing of z* ~ U(band)",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "torch_version": torch.__version__,
+        "torch_version": str(torch.__version__),
     }
     return TargetDataset(
         hit_pos=s[0:3].T.contiguous(), hit_time=hit_time,

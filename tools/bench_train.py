@@ -1,0 +1,165 @@
+"""Training throughput against the engine's own ceiling, in one run on one device.
+
+    python tools/bench_train.py --nworld 1024 2048 4096 8192 --device cuda --out outputs/bench_train.json
+
+For each world count:
+  (a) raw mujoco_warp physics steps/s of our model (one-step CUDA graph, as testspeed does),
+      and the same converted to control steps/s (a / decimation);
+  (b) env control steps/s with a zero policy: physics x decimation + state + rewards +
+      terminations + resets + observations (``BadmintonEnv.step``);
+  (c) full PPO iterations (rsl-rl, our runner's loop without logging): collection and
+      learning time per iteration and env steps/s end to end;
+plus peak GPU memory. Ratios: (b) / (a converted), (c) / (b). Prints a table, writes JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from pathlib import Path
+
+import torch
+import warp as wp
+from hydra import compose, initialize_config_dir
+
+import mujoco_warp as mjw
+from badminton_rl.sim.simulator import REPO_ROOT
+
+
+def _sync(env) -> None:
+    wp.synchronize_device(env.sim.wp_device)
+    if env.sim.is_cuda:
+        torch.cuda.synchronize()
+
+
+def raw_physics(env, steps: int) -> float:
+    sim = env.sim
+    with wp.ScopedDevice(sim.wp_device):
+        graph = None
+        if sim.is_cuda:
+            with wp.ScopedCapture(device=sim.wp_device) as cap:
+                mjw.step(sim.m, sim.d)
+            graph = cap.graph
+        run = (lambda: wp.capture_launch(graph)) if graph else (lambda: mjw.step(sim.m, sim.d))
+        for _ in range(3):
+            run()
+        _sync(env)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            run()
+        _sync(env)
+    sim.reset(torch.ones(sim.nworld, dtype=torch.bool, device=sim.torch_device))
+    return steps * sim.nworld / (time.perf_counter() - t0)
+
+
+@torch.inference_mode()
+def env_zero_policy(env, steps: int) -> float:
+    a = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+    for _ in range(5):
+        env.step(a)
+    _sync(env)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(a)
+    _sync(env)
+    return steps * env.num_envs / (time.perf_counter() - t0)
+
+
+def ppo_iterations(env, agent: dict, iters: int) -> dict:
+    from rsl_rl.runners import OnPolicyRunner
+
+    runner = OnPolicyRunner(env, copy.deepcopy(agent), log_dir=None, device=str(env.device))
+    alg = runner.alg
+    obs = env.get_observations()
+    alg.train_mode()
+    coll, learn = [], []
+    for it in range(iters + 1):  # the first iteration warms up (allocations, autotuning)
+        _sync(env)
+        t0 = time.perf_counter()
+        with torch.inference_mode():
+            for _ in range(agent["num_steps_per_env"]):
+                actions = alg.act(obs)
+                obs, rew, dones, extras = env.step(actions)
+                alg.process_env_step(obs, rew, dones, extras)
+            alg.compute_returns(obs)
+        _sync(env)
+        t1 = time.perf_counter()
+        alg.update()
+        _sync(env)
+        t2 = time.perf_counter()
+        if it > 0:
+            coll.append(t1 - t0)
+            learn.append(t2 - t1)
+    c, lt = sum(coll) / len(coll), sum(learn) / len(learn)
+    steps = agent["num_steps_per_env"] * env.num_envs
+    return {"collect_s": c, "learn_s": lt, "env_steps_per_s": steps / (c + lt),
+            "collect_env_steps_per_s": steps / c}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--nworld", type=int, nargs="+", default=[1024, 2048, 4096, 8192])
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--raw-steps", type=int, default=500)
+    ap.add_argument("--env-steps", type=int, default=100)
+    ap.add_argument("--ppo-iters", type=int, default=3)
+    ap.add_argument("--skip-ppo", action="store_true")
+    ap.add_argument("--out", default="outputs/bench_train.json")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
+    a = ap.parse_args()
+
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.train import agent_cfg
+
+    rows = []
+    for n in a.nworld:
+        with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
+            cfg = compose("train", overrides=[f"num_envs={n}", f"device={a.device}"]
+                          + list(a.overrides))
+        if torch.cuda.is_available():
+            torch.cuda.reset_peak_memory_stats()
+        t0 = time.perf_counter()
+        ecfg = env_config_from_hydra(cfg)
+        ecfg.log_interval = int(cfg.agent.num_steps_per_env)
+        env = BadmintonEnv(ecfg)
+        setup = time.perf_counter() - t0
+        dec = env.sim.cfg.decimation
+        raw = raw_physics(env, a.raw_steps)
+        zero = env_zero_policy(env, a.env_steps)
+        row = {"nworld": n, "setup_s": setup, "raw_physics_steps_per_s": raw,
+               "raw_control_steps_per_s": raw / dec, "env_zero_policy_steps_per_s": zero,
+               "env_over_raw": zero / (raw / dec)}
+        if not a.skip_ppo:
+            ppo = ppo_iterations(env, agent_cfg(cfg), a.ppo_iters)
+            row.update({f"ppo_{k}": v for k, v in ppo.items()})
+            row["ppo_over_env"] = ppo["env_steps_per_s"] / zero
+            row["ppo_over_raw"] = ppo["env_steps_per_s"] / (raw / dec)
+        if torch.cuda.is_available():
+            row["gpu_mem_peak_gib"] = torch.cuda.max_memory_allocated() / 2**30
+        row["overflow"] = env.sim.overflow_report()
+        rows.append(row)
+        print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                          for k, v in row.items()}), flush=True)
+        del env
+    gpu = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
+    print(f"\ndevice: {gpu}, decimation {dec}; (a) raw physics, (a') = (a)/decimation, "
+          "(b) env zero policy, (c) PPO end to end; all in env (control) steps/s except (a)")
+    print(f"{'nworld':>7} {'(a) phys/s':>13} {'(a`) ctrl/s':>12} {'(b) env/s':>11} {'b/a`':>6} "
+          f"{'(c) ppo/s':>11} {'c/b':>6} {'collect s':>9} {'learn s':>8} {'GiB':>5}")
+    for r in rows:
+        print(f"{r['nworld']:>7} {r['raw_physics_steps_per_s']:>13,.0f} "
+              f"{r['raw_control_steps_per_s']:>12,.0f} {r['env_zero_policy_steps_per_s']:>11,.0f} "
+              f"{r['env_over_raw']:>6.2f} {r.get('ppo_env_steps_per_s', float('nan')):>11,.0f} "
+              f"{r.get('ppo_over_env', float('nan')):>6.2f} {r.get('ppo_collect_s', 0):>9.2f} "
+              f"{r.get('ppo_learn_s', 0):>8.2f} {r.get('gpu_mem_peak_gib', 0):>5.1f}")
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps({"device": gpu, "date": time.strftime("%Y-%m-%d"),
+                                       "rows": rows}, indent=2))
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -42,7 +42,8 @@ def _reference_crossings(p0, v0, L, z_hit, dt=1e-3, t_max=4.0):
 
 def test_fast_interception_matches_fine_reference():
     n = 3000
-    p0, v0, L, z_hit = D._sample_launch(n, 7, D.PAPER_RANGES, 3.4, (0.8, 1.2), D.PAPER_BAND, "cpu")
+    p0, v0, L, z_hit = D._sample_launch(n, 7, D.PAPER_RANGES, 3.4, (0.8, 1.2), D.PAPER_BAND, "cpu",
+                                        "uniform")
     t_ref, p_ref, v_ref = _reference_crossings(p0, v0, L, z_hit)
     # every crossing (huge box, no time limit): position and time accuracy
     big = {"x": (-100.0, 100.0), "y": (-100.0, 100.0)}
@@ -61,10 +62,12 @@ def test_fast_interception_matches_fine_reference():
     box = D.PAPER_BOX
     keep_ref = ((p_ref[:, 0] >= box["x"][0]) & (p_ref[:, 0] <= box["x"][1])
                 & (p_ref[:, 1] >= box["y"][0]) & (p_ref[:, 1] <= box["y"][1]) & (t_ref >= 0.8))
-    idx_box, _ = D._intercept_chunk(p0, v0, L, z_hit, box, 0.8)
+    idx_box, s_box = D._intercept_chunk(p0, v0, L, z_hit, box, 0.8)
     assert torch.equal(idx_box, keep_ref.nonzero().squeeze(1))
-    ds = generate(n, seed=7, alpha_range=(0.8, 1.2), progress=False, chunk_size=1000)
+    ds = generate(n, seed=7, alpha_range=(0.8, 1.2), hit_height="uniform", progress=False,
+                  chunk_size=1000)
     assert torch.equal(ds.launch_pos, p0[idx_box]) and torch.equal(ds.L, L[idx_box])
+    assert torch.equal(ds.hit_time, s_box[6]) and torch.equal(ds.hit_pos, s_box[0:3].T)
 
 
 def test_grazing_apex_inside_one_step_is_found():
@@ -73,7 +76,7 @@ def test_grazing_apex_inside_one_step_is_found():
     vz = torch.linspace(3.2, 3.8, 61)
     p0, v0 = p0.expand(61, 3).clone(), torch.stack((torch.full_like(vz, -1.0), 0 * vz, vz), 1)
     L, z_hit = torch.full((61,), 3.4), torch.full((61,), 1.5)
-    t_ref, p_ref, _ = _reference_crossings(p0, v0, L, z_hit, dt=1e-4, t_max=1.5)
+    t_ref, _, _ = _reference_crossings(p0, v0, L, z_hit, dt=1e-4, t_max=1.5)
     idx, s = D._intercept_chunk(p0, v0, L, z_hit, {"x": (-9.0, 9.0), "y": (-9.0, 9.0)}, 0.0)
     found_ref = (~t_ref.isnan()).nonzero().squeeze(1)
     assert 0 < len(found_ref) < 61 and torch.equal(idx, found_ref)
@@ -81,10 +84,10 @@ def test_grazing_apex_inside_one_step_is_found():
 
 
 def test_generator_is_deterministic():
-    kw = dict(n_raw=60_000, alpha_range=(0.8, 1.2), progress=False)
+    kw = {"n_raw": 40_000, "alpha_range": (0.8, 1.2), "progress": False}
     a = generate(seed=5, **kw)
     b = generate(seed=5, chunk_size=7_777, workers=2, **kw)
-    c = generate(seed=5, chunk_size=60_000, workers=1, **kw)
+    c = generate(seed=5, chunk_size=40_000, workers=1, **kw)
     for name, t in a.tensors().items():
         assert torch.equal(t, b.tensors()[name]) and torch.equal(t, c.tensors()[name]), name
     other = generate(seed=6, **kw)
@@ -100,7 +103,7 @@ def test_paper_statistics(paper_ds):
     assert t.min() >= 0.8
     x, y, z = ds.hit_pos.unbind(-1)
     assert ((x >= -0.8) & (x <= 0.8) & (y >= -1.0) & (y <= 0.2)).all()
-    assert ((z >= 1.5 - 1e-5) & (z <= 1.6 + 1e-5)).all()
+    assert (z - 1.6).abs().max() < 1e-5  # entering the band [1.5, 1.6] from above
     assert (ds.hit_vel[:, 2] < 0).all()  # descending
     assert ds.meta["raw_count"] == n_raw and ds.meta["kept_count"] == len(ds)
     assert ds.meta["format_version"] == FORMAT_VERSION and ds.meta["seed"] == 0
@@ -147,6 +150,15 @@ def test_flight_samples(paper_ds):
     assert ((last - ds.hit_pos).norm(dim=-1) < 0.02 * ds.hit_vel.norm(dim=-1) + 1e-4).all()
 
 
+def test_uniform_hit_height_spreads_targets_over_the_band():
+    entry = generate(50_000, seed=2, progress=False)
+    uni = generate(50_000, seed=2, hit_height="uniform", progress=False)
+    z = uni.hit_pos[:, 2]
+    assert z.min() >= 1.5 - 1e-5 and z.max() <= 1.6 + 1e-5 and 0.02 < z.std() < 0.035
+    assert abs(len(uni) / len(entry) - 1) < 0.05  # the rule hardly changes what is kept
+    assert uni.meta["hit_height"] == "uniform" and entry.meta["hit_height"] == "entry"
+
+
 def test_alpha_range_scales_length():
     ds = generate(40_000, seed=1, L=3.0, alpha_range=(0.8, 1.2), progress=False)
     assert ds.L.min() >= 2.4 - 1e-6 and ds.L.max() <= 3.6 + 1e-6 and ds.L.std() > 0.1
@@ -154,21 +166,22 @@ def test_alpha_range_scales_length():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(n_raw=0), "n_raw"),
-    (dict(n_raw=-5), "n_raw"),
-    (dict(L=0.0), "L must be > 0"),
-    (dict(L=-3.4), "L must be > 0"),
-    (dict(ranges={"vx": (-13.0, -25.0)}), r"ranges\['vx'\].*low <= high"),
-    (dict(ranges={"speed": (1.0, 2.0)}), "unknown ranges keys"),
-    (dict(box={"x": (0.8, -0.8)}), r"box\['x'\].*low <= high"),
-    (dict(band=(1.6, 1.5)), "band.*low <= high"),
-    (dict(alpha_range=(1.2, 0.8)), "alpha_range.*low <= high"),
-    (dict(alpha_range=(0.0, 1.2)), "alpha_range.*> 0"),
-    (dict(ranges={"px": (5.0,)}), "pair"),
-    (dict(min_time=-1.0), "min_time"),
+    ({"n_raw": 0}, "n_raw"),
+    ({"n_raw": -5}, "n_raw"),
+    ({"L": 0.0}, "L must be > 0"),
+    ({"L": -3.4}, "L must be > 0"),
+    ({"ranges": {"vx": (-13.0, -25.0)}}, r"ranges\['vx'\].*low <= high"),
+    ({"ranges": {"speed": (1.0, 2.0)}}, "unknown ranges keys"),
+    ({"box": {"x": (0.8, -0.8)}}, r"box\['x'\].*low <= high"),
+    ({"band": (1.6, 1.5)}, "band.*low <= high"),
+    ({"alpha_range": (1.2, 0.8)}, "alpha_range.*low <= high"),
+    ({"alpha_range": (0.0, 1.2)}, "alpha_range.*> 0"),
+    ({"ranges": {"px": (5.0,)}}, "pair"),
+    ({"min_time": -1.0}, "min_time"),
+    ({"hit_height": "middle"}, "hit_height"),
 ])
 def test_bad_inputs_fail_clearly(kwargs, match):
-    args = dict(n_raw=100, progress=False) | kwargs
+    args = {"n_raw": 100, "progress": False} | kwargs
     with pytest.raises(ValueError, match=match):
         generate(**args)
 

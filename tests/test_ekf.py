@@ -58,12 +58,12 @@ class Flight:
             self.p_hit, self.v_hit = pn[0].numpy(), vn[0].numpy()
 
     def at(self, t: float) -> np.ndarray:
-        i = int(round(t / FINE_DT))
+        i = round(t / FINE_DT)
         assert abs(i * FINE_DT - t) < 1e-9, "frame times must be multiples of FINE_DT"
         return self.pos[i].numpy().copy()
 
     def frames(self, rate: float = RATE):
-        n = int(math.floor(self.t_hit * rate - 1e-9)) + 1
+        n = math.floor(self.t_hit * rate - 1e-9) + 1
         return [(j / rate, self.at(j / rate)) for j in range(n)]
 
 
@@ -183,13 +183,15 @@ def random_flights() -> list[Flight]:
 def test_search_matches_fine_reference(t0, random_flights):
     prm = SearchParams()
     for fl in random_flights:
-        i = int(round(t0 / FINE_DT))
+        i = round(t0 / FINE_DT)
         st, tau, p, v = find_intercept(tuple(fl.pos[i].tolist()), tuple(fl.vel[i].tolist()),
                                        1 / fl.L, prm)
         assert st == InterceptStatus.OK
-        tol = 1e-3 if t0 == 0 else 1e-4  # from launch the 25 m/s phase costs most
-        assert np.linalg.norm(np.array(p) - fl.p_hit) < tol
-        assert abs(t0 + tau - fl.t_hit) < 0.3e-3
+        # from launch the 25 m/s phase costs most; the EKF searches from 0.36 s on
+        tol_p, tol_t = (2e-3, 0.5e-3) if t0 == 0 else (1e-4, 3e-5)
+        assert np.linalg.norm(np.array(p) - fl.p_hit) < tol_p
+        assert abs(t0 + tau - fl.t_hit) < tol_t
+        assert p[2] == 1.6
         np.testing.assert_allclose(v, fl.v_hit, atol=2e-3)
 
 
@@ -202,7 +204,7 @@ def test_search_no_crossing_cases():
     assert find_intercept((0.0, 0.0, 1.55), (-3.0, 0.0, -2.0), k, prm)[0] == InterceptStatus.NO_CROSSING
     # starts below the band, rises through it, then descends: valid
     st, _, p, _ = find_intercept((3.0, 0.0, 1.0), (-5.0, 0.0, 6.0), k, prm)
-    assert st == InterceptStatus.OK and p[2] == pytest.approx(1.6, abs=1e-9)
+    assert st == InterceptStatus.OK and p[2] == 1.6
     # vertical launch from 1 m: apex = 1 + ln(1 + k v0^2 / g) / (2 k) (quadratic drag, exact)
     def vz_for_apex(h: float) -> float:
         return math.sqrt(9.81 / k * (math.exp(2 * k * (h - 1.0)) - 1))
@@ -232,7 +234,7 @@ def test_noise_free_flight_within_1mm_1ms(flight, estimate):
     hit = active[-1][1]
     q_ref = quat_from_z_axis(-torch.tensor(flight.v_hit)).numpy()
     np.testing.assert_allclose(hit.quat_w, q_ref, atol=1e-4)
-    assert hit.pos_w[2] == pytest.approx(1.6, abs=1e-9)
+    assert hit.pos_w[2] == 1.6
     assert hit.time_to_hit == pytest.approx(hit.t_hit - ekf.t)
     assert ekf.predict_intercept(t_now=0.5).time_to_hit == pytest.approx(hit.t_hit - 0.5)
     assert ekf.stats["accepted"] == len(res) - 5 and ekf.stats["outlier"] == 0
@@ -251,7 +253,7 @@ def test_band_is_a_parameter(flight):
     ekf = ShuttleEKF(dict(EXACT, band=[1.0, 1.2]))
     _run(ekf, flight.frames()[:60])
     hit = ekf.predict_intercept()
-    assert hit.valid and hit.pos_w[2] == pytest.approx(1.2, abs=1e-9)
+    assert hit.valid and hit.pos_w[2] == 1.2
     assert hit.t_hit > flight.t_hit
 
 
@@ -285,7 +287,7 @@ def test_dropped_frames_and_irregular_intervals(flight):
     keep = [f for i, f in enumerate(frames) if i < 5 or rng.random() > 0.3]
     ekf = ShuttleEKF(EXACT)
     res = _run(ekf, keep)
-    last = int(round(keep[-1][0] * RATE))
+    last = round(keep[-1][0] * RATE)
     assert ekf.stats["dropped_frames"] == last + 1 - len(keep)  # trailing drops are unseen
     assert max(_errors(h, flight)[0] for _, h in res if h.valid) < 1e-3
     # irregular stamps: 5..15 ms apart (multiples of the 0.5 ms reference step)

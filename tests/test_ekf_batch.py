@@ -32,7 +32,7 @@ def _sequences() -> list[list[tuple[float, np.ndarray]]]:
             _fine((5.0, 0.0, 0.3), (-12.0, 0.0, 5.0)),  # never reaches the band
             _fine((7.0, -0.5, 1.5), (-16.0, 0.5, 12.0))]
     fine = [f + rng.normal(0, 0.002, f.shape) for f in fine]
-    a, b, c, d = (f[::SUB] for f in fine)
+    a, _, c, d = (f[::SUB] for f in fine)  # fine[1] is used at 1 ms resolution
     t = np.arange(len(a)) / RATE
     seqs = [[(t[j], a[j]) for j in range(len(a))]]  # clean
     # dropped frames and time stamps jittered by -2..2 ms (irregular intervals)
@@ -122,11 +122,11 @@ def test_search_batch_equals_scalar():
     prm = SearchParams()
     r = find_intercept_batch(torch.tensor(p), torch.tensor(v), torch.tensor(k), prm)
     for i in range(n):
-        st, tau, ph, vh = find_intercept(tuple(p[i]), tuple(v[i]), k[i], prm)
+        st, tau, ph, _ = find_intercept(tuple(p[i]), tuple(v[i]), k[i], prm)
         assert int(st) == int(r.status[i]), i
         if st == 0:
-            assert tau == pytest.approx(float(r.tau[i]), abs=1e-9)
-            np.testing.assert_allclose(ph, r.pos_w[i].numpy(), atol=1e-9)
+            assert tau == pytest.approx(float(r.tau[i]), abs=1e-9)  # scalar stops at 1e-9 s
+            np.testing.assert_allclose(ph, r.pos_w[i].numpy(), atol=2e-8)
     assert len(set(r.status.tolist())) >= 3  # OK, NO_CROSSING and BAD_STATE all exercised
 
 

@@ -6,7 +6,13 @@ import pytest
 import torch
 
 from badminton_rl.shuttle.court import (
-    COURT_LENGTH, NET_HEIGHT_CENTRE, NET_HEIGHT_POST, NET_X, SINGLES_WIDTH, Court)
+    COURT_LENGTH,
+    NET_HEIGHT_CENTRE,
+    NET_HEIGHT_POST,
+    NET_X,
+    SINGLES_WIDTH,
+    Court,
+)
 from badminton_rl.shuttle.dataset import PAPER_BOX
 from badminton_rl.shuttle.dynamics import DEFAULT_L, GRAVITY, rollout
 from badminton_rl.shuttle.impact import outgoing_velocity, plane_crossing, predict_landing
@@ -52,7 +58,7 @@ def test_restitution_scales_the_normal_rebound():
         v_out = outgoing_velocity(v_in, v_racket, normal, restitution=e)
         rel_in, rel_out = v_in - v_racket, v_out - v_racket
         assert torch.allclose((rel_out * n).sum(-1), -e * (rel_in * n).sum(-1))
-        tang = lambda u: u - (u * n).sum(-1, keepdim=True) * n  # noqa: E731
+        tang = lambda u: u - (u * n).sum(-1, keepdim=True) * n
         assert torch.allclose(tang(v_out), tang(v_in))
     e = torch.linspace(0, 1, 50, dtype=F64)
     per_flight = outgoing_velocity(v_in, v_racket, normal, restitution=e)

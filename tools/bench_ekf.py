@@ -18,21 +18,21 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import torch
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from eval_ekf import ROOT, sample_flights, truth  # noqa: E402
+from eval_ekf import ROOT, sample_flights, truth
 
-from badminton_rl.shuttle.ekf import ShuttleEKF  # noqa: E402
+from badminton_rl.shuttle.ekf import ShuttleEKF
 
 
 def stats_us(ns: list[int]) -> dict[str, float]:

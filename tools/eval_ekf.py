@@ -78,7 +78,7 @@ def truth(fl: dict[str, torch.Tensor], rate: float, sub: int, z_cross: float
     """
     L = fl["alpha"] * DEFAULT_L
     dt = 1.0 / (rate * sub)
-    n_steps = int(math.ceil(2.5 / dt))
+    n_steps = math.ceil(2.5 / dt)
     pos, vel = rollout(fl["p0"], fl["v0"], dt, n_steps, L)
     z = pos[..., 2]
     cross = (z[:, :-1] > z_cross) & (z[:, 1:] <= z_cross)
@@ -97,8 +97,8 @@ def truth(fl: dict[str, torch.Tensor], rate: float, sub: int, z_cross: float
 
 def run_filter(cfg: dict, frames: torch.Tensor, t_hit: torch.Tensor, p_hit: torch.Tensor,
                rate: float, noise: float, drop: float, gen: torch.Generator
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Feed noisy frames; returns per-frame position error (mm), time error (ms), valid."""
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
+    """Feed noisy frames; per-frame position error (mm), time error (ms), valid, stats sums."""
     n, F = frames.shape[:2]
     ekf = ShuttleEKFBatch(n, cfg)
     meas = frames + noise * torch.randn(frames.shape, generator=gen, dtype=torch.float64)
@@ -116,7 +116,7 @@ def run_filter(cfg: dict, frames: torch.Tensor, t_hit: torch.Tensor, p_hit: torc
         e_pos[f] = ((r.pos_w - p_hit).norm(dim=-1) * 1e3).numpy()
         e_t[f] = ((r.t_hit - t_hit).abs() * 1e3).numpy()
         valid[f] = (r.valid & (t < t_hit)).numpy()
-    return e_pos, e_t, valid
+    return e_pos, e_t, valid, {k: int(v.sum()) for k, v in ekf.stats.items()}
 
 
 def hold_resample(e: np.ndarray, valid: np.ndarray, t_hit: np.ndarray, rate: float,
@@ -138,10 +138,11 @@ def summarise(e: np.ndarray) -> dict[str, np.ndarray]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             return {"mean": np.nanmean(e, 1), "std": np.nanstd(e, 1),
-                    "n": np.isfinite(e).sum(1)}
+                    "p95": np.nanpercentile(e, 95, axis=1), "n": np.isfinite(e).sum(1)}
 
 
 def plot(path: Path, taus: np.ndarray, curves: dict, title: str, paper: list, dpi: int) -> None:
+    """Mean +- std of both errors against time relative to interception (linear, as the paper)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -150,25 +151,29 @@ def plot(path: Path, taus: np.ndarray, curves: dict, title: str, paper: list, dp
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     styles = {"inv_length": ("tab:purple", "-", "EKF with 1/L (ours)"),
               "fixed_length": ("tab:gray", "--", "EKF, fixed L")}
+    i06 = int(np.argmin(np.abs(taus - 0.6)))
     for name, c in curves.items():
         color, ls, label = styles[name]
+        share = c["pos_mm"]["n"][i06] / max(int(c["n_flights"][i06]), 1)
+        label += f" ({share:.0%} of flights predicting at -0.6 s)"
         for ax, key in zip(axes, ("pos_mm", "time_ms")):
             m, s = c[key]["mean"], c[key]["std"]
             ax.plot(-taus, m, color=color, ls=ls, label=label)
-            ax.fill_between(-taus, np.maximum(m - s, 1e-2), m + s, color=color, alpha=0.2)
+            ax.fill_between(-taus, np.maximum(m - s, 0.0), m + s, color=color, alpha=0.2, lw=0)
     for ax_i, x, y, txt in paper:
         axes[ax_i].plot([-x], [y], "kx", ms=8)
-        axes[ax_i].annotate(txt, (-x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+        axes[ax_i].annotate(txt, (-x, y), textcoords="offset points", xytext=(6, -12),
+                            fontsize=8)
     axes[0].set_ylabel("position error (mm)")
     axes[1].set_ylabel("time error (ms)")
     axes[1].set_xlabel("time relative to interception (s)")
     for ax in axes:
-        ax.set_yscale("log")
+        ax.set_ylim(bottom=0.0)
         ax.axvline(0.0, color="k", ls=":", lw=1)
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(title)
-    fig.tight_layout()
+        ax.grid(True, alpha=0.3)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=1, fontsize=8)
+    axes[0].set_title(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
@@ -210,11 +215,12 @@ def main() -> None:
         curves = {}
         for name, est in (("inv_length", True), ("fixed_length", False)):
             cfg = dict(base, estimate_inv_length=est)
-            e_pos, e_t, valid = run_filter(cfg, frames, t_hit, p_hit, args.rate, args.noise, args.drop,
+            e_pos, e_t, valid, counts = run_filter(cfg, frames, t_hit, p_hit, args.rate, args.noise, args.drop,
                                            torch.Generator().manual_seed(args.seed + 7))
             rp, inside = hold_resample(e_pos, valid, t_hit.numpy(), args.rate, taus)
             rt, _ = hold_resample(e_t, valid, t_hit.numpy(), args.rate, taus)
-            curves[name] = {"pos_mm": summarise(rp), "time_ms": summarise(rt)}
+            curves[name] = {"pos_mm": summarise(rp), "time_ms": summarise(rt),
+                            "n_flights": inside.sum(1)}
             res = {}
             for tau in REPORT_AT:
                 i = int(np.argmin(np.abs(taus - tau)))
@@ -222,15 +228,18 @@ def main() -> None:
                 res[f"{tau:.2f}s"] = {
                     "pos_mm_mean": round(float(c["pos_mm"]["mean"][i]), 2),
                     "pos_mm_std": round(float(c["pos_mm"]["std"][i]), 2),
+                    "pos_mm_p95": round(float(c["pos_mm"]["p95"][i]), 2),
                     "time_ms_mean": round(float(c["time_ms"]["mean"][i]), 2),
                     "time_ms_std": round(float(c["time_ms"]["std"][i]), 2),
+                    "time_ms_p95": round(float(c["time_ms"]["p95"][i]), 2),
                     "n_predicting": int(c["pos_mm"]["n"][i]),
                     "n_flights": int(inside[i].sum()),
                 }
             result["at"].setdefault(case, {})[name] = res
+            result.setdefault("filter_stats", {}).setdefault(case, {})[name] = counts
             result["curves"].setdefault(case, {})[name] = {
                 k: {s: np.round(v[s], 3).tolist() for s in ("mean", "std", "n")}
-                for k, v in curves[name].items()}
+                for k, v in curves[name].items() if k != "n_flights"}
             print(f"{case:8s} {name:13s} " + "  ".join(
                 f"{k}: {v['pos_mm_mean']:7.2f} mm {v['time_ms_mean']:6.2f} ms "
                 f"(n={v['n_predicting']})" for k, v in res.items()), flush=True)

@@ -26,8 +26,14 @@ from badminton_rl.shuttle.dynamics import DEFAULT_L
 from badminton_rl.shuttle.impact import plane_crossing, predict_landing
 
 __all__ = [
-    "COURT_LENGTH", "SINGLES_WIDTH", "DOUBLES_WIDTH", "NET_HEIGHT_CENTRE", "NET_HEIGHT_POST",
-    "NET_X", "Court", "ReturnJudgement",
+    "COURT_LENGTH",
+    "DOUBLES_WIDTH",
+    "NET_HEIGHT_CENTRE",
+    "NET_HEIGHT_POST",
+    "NET_X",
+    "SINGLES_WIDTH",
+    "Court",
+    "ReturnJudgement",
 ]
 
 COURT_LENGTH = 13.40  # m, baseline to baseline

@@ -4,11 +4,14 @@ Sampler (paper Sec. 5.1): launch ``p ~ U(ranges)``, ``v ~ U(ranges)`` (world fra
 the shuttle comes from ``x in [5, 8]`` towards the robot near ``x = 0``, which faces +x), drag
 length ``L' = alpha * L`` with ``alpha ~ U(alpha_range)`` when given.
 
-Interception rule: each flight draws a hitting height ``z* ~ U(band)``; the interception is the
-first *descending* crossing of ``z = z*``. This is the continuous-time version of the paper's
-"first sample inside the band [1.5, 1.6] m" (its Fig. 9 example sits at z = 1.541 m) without
-quantising the time to a sample grid; ``band=(h, h)`` gives the plain "crosses z = h" rule.
-A flight is kept when its interception lies in ``box`` (x, y) and happens at ``t >= min_time``.
+Interception rule: the first *descending* crossing of a hitting height ``z*``, found in
+continuous time (not on a sample grid). ``hit_height="entry"`` (default): ``z* = band[1]``,
+where the descending flight enters the band (the issue's rule, and the EKF's ``z_cross`` in
+:mod:`badminton_rl.shuttle.intercept`, so training and deployment targets agree).
+``hit_height="uniform"``: each flight draws ``z* ~ U(band)``, the continuous version of the
+paper's "first sample inside the band" (its Fig. 9 target sits at z = 1.541 m), which spreads
+the target heights over the band. A flight is kept when its interception lies in ``box`` (x, y)
+and happens at ``t >= min_time``.
 
 Fast path (CPU, see docs/shuttle.md): flights are integrated component-wise with RK4 at a
 per-flight step ``dt = STEP_FRACTION * min(L/|v|, |v|/g)`` (the drag and gravity time scales),
@@ -22,6 +25,7 @@ operations touch a flight, so results are bit-identical for any ``chunk_size``.
 from __future__ import annotations
 
 import datetime as _dt
+import itertools
 import os
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
@@ -37,9 +41,9 @@ from badminton_rl.shuttle.dynamics import DEFAULT_L, GRAVITY
 __all__ = [
     "FORMAT_VERSION",
     "GENERATOR_VERSION",
-    "PAPER_RANGES",
-    "PAPER_BOX",
     "PAPER_BAND",
+    "PAPER_BOX",
+    "PAPER_RANGES",
     "SAMPLE_DT",
     "DatasetError",
     "TargetDataset",
@@ -115,6 +119,9 @@ class TargetDataset:
                    "tensors": {k: v.detach().cpu() for k, v in self.tensors().items()}}
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
         try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal rights
             with os.fdopen(fd, "wb") as f:
                 torch.save(payload, f)
                 f.flush()
@@ -178,8 +185,13 @@ def _merge(name: str, defaults: dict, overrides: dict | None) -> dict[str, tuple
 
 
 def _sample_launch(n_raw: int, seed: int, ranges: dict, L: float, alpha_range, band,
-                   device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Launch states of all raw flights in one draw: p0, v0 (n, 3), L (n,), z* (n,)."""
+                   device, hit_height: str = "entry"
+                   ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Launch states of all raw flights in one draw: p0, v0 (n, 3), L (n,), z* (n,).
+
+    All eight uniforms are drawn whatever the options, so a seed gives the same launches with
+    or without ``alpha_range`` and for either ``hit_height`` rule.
+    """
     gen = torch.Generator(device=device).manual_seed(seed)
     u = torch.rand(n_raw, 8, generator=gen, device=device)  # px py pz vx vy vz alpha z*
     keys = ("px", "py", "pz", "vx", "vy", "vz")
@@ -188,7 +200,10 @@ def _sample_launch(n_raw: int, seed: int, ranges: dict, L: float, alpha_range, b
     s = lo + (hi - lo) * u[:, :6]
     a_lo, a_hi = alpha_range if alpha_range is not None else (1.0, 1.0)
     length = L * (a_lo + (a_hi - a_lo) * u[:, 6])
-    z_hit = band[0] + (band[1] - band[0]) * u[:, 7]
+    if hit_height == "uniform":
+        z_hit = band[0] + (band[1] - band[0]) * u[:, 7]
+    else:
+        z_hit = torch.full_like(length, band[1])
     return s[:, :3], s[:, 3:], length, z_hit
 
 
@@ -392,13 +407,15 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
              L: float = DEFAULT_L, alpha_range: tuple[float, float] | None = None,
              box: dict | None = None, band: tuple[float, float] = PAPER_BAND,
              min_time: float = 0.8, device: str | torch.device = "cpu", progress: bool = True,
-             *, chunk_size: int | None = None, workers: int | None = None) -> TargetDataset:
+             *, hit_height: str = "entry", chunk_size: int | None = None,
+             workers: int | None = None) -> TargetDataset:
     """Sample ``n_raw`` launches, integrate, keep the flights intercepted in ``box``.
 
     Args:
         ranges: overrides of ``PAPER_RANGES`` (keys px py pz vx vy vz; (low, high) m or m/s).
         L: drag length (m); alpha_range: per-flight scaling ``L' = alpha L``, None for none.
         box: overrides of ``PAPER_BOX`` (keys x, y; m); band: hitting heights (m).
+        hit_height: "entry" (cross ``band[1]``) or "uniform" (cross ``z* ~ U(band)``).
         min_time: shortest accepted launch-to-interception time (s).
         chunk_size: flights integrated together (cache size on CPU); results do not depend on it.
         workers: CPU threads, each running whole chunks with one torch op-thread (default
@@ -415,6 +432,8 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
     rng = _merge("ranges", PAPER_RANGES, ranges)
     box_ = _merge("box", PAPER_BOX, box)
     band = _check_pair("band", band)
+    if hit_height not in ("entry", "uniform"):
+        raise ValueError(f"hit_height must be 'entry' or 'uniform', got {hit_height!r}")
     alpha = None if alpha_range is None else _check_pair("alpha_range", alpha_range, True)
     device = torch.device(device)
     if chunk_size is None:
@@ -426,10 +445,11 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
     n_raw = int(n_raw)
 
     threads = torch.get_num_threads()
-    if workers > 1:  # one op-thread per worker: no per-op thread barriers (bad on a busy CPU)
-        torch.set_num_threads(1)
+    if device.type == "cpu":  # one op-thread per worker: per-op thread barriers stall badly
+        torch.set_num_threads(1)  # when other jobs share the cores
     try:
-        p0, v0, length, z_hit = _sample_launch(n_raw, seed, rng, float(L), alpha, band, device)
+        p0, v0, length, z_hit = _sample_launch(n_raw, seed, rng, float(L), alpha, band, device,
+                                               hit_height)
 
         def chunk_job(a: int, b: int):
             return lambda: _intercept_chunk(p0[a:b], v0[a:b], length[a:b], z_hit[a:b], box_,
@@ -452,7 +472,7 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
             return lambda: _sample_block(flight_pos[a:b], launch_pos[a:b], launch_vel[a:b],
                                          length[a:b], flight_len[a:b])
 
-        _run([sample_job(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a], workers)
+        _run([sample_job(a, b) for a, b in itertools.pairwise(cuts) if b > a], workers)
     finally:
         torch.set_num_threads(threads)
     meta = {
@@ -463,8 +483,10 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
         "alpha_range": None if alpha is None else list(alpha),
         "raw_count": n_raw, "kept_count": int(idx.shape[0]),
         "sample_dt": SAMPLE_DT, "step_fraction": STEP_FRACTION,
-        "interception": "first descending crossing of z* ~ U(band)",
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "hit_height": hit_height,
+        "interception": ("first descending crossing of z* = band[1]" if hit_height == "entry"
+                         else "first descending crossing of z* ~ U(band)"),
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "torch_version": str(torch.__version__),
     }
     return TargetDataset(

@@ -46,8 +46,17 @@ from badminton_rl.shuttle.intercept import (
     quat_from_z_axis_scalar,
 )
 
-__all__ = ["EKFConfig", "MeasStatus", "Intercept", "ShuttleEKF", "STAT_KEYS",
-           "rk4_with_jacobian", "propagate", "process_noise", "fit_initial_state"]
+__all__ = [
+    "STAT_KEYS",
+    "EKFConfig",
+    "Intercept",
+    "MeasStatus",
+    "ShuttleEKF",
+    "fit_initial_state",
+    "process_noise",
+    "propagate",
+    "rk4_with_jacobian",
+]
 
 STAT_KEYS = ("measurements", "init", "accepted", "outlier", "nan", "duplicate", "out_of_order",
              "dropped_frames", "resets", "reinits")
@@ -91,11 +100,11 @@ class EKFConfig:
     frame_period: float | None = 0.01  # s, nominal mocap period, for counting dropped frames
     activation_time: float = 0.36  # s of flight seen before predict_intercept answers
     band: tuple[float, float] = (1.5, 1.6)  # m, interception band; crossing level = band[1]
-    step_scale: float = 0.25  # intercept search: step = step_scale / (k |v|)
-    max_step: float = 0.06  # s, intercept search: longest step
+    step_scale: float = 0.3  # intercept search: step = step_scale / (k |v|)
+    max_step: float = 0.08  # s, intercept search: longest step
     min_step: float = 0.001  # s, intercept search: shortest retry step near an apex
     max_horizon: float = 3.0  # s, intercept search: give up after this
-    newton_iters: int = 4  # intercept search: crossing refinement iterations
+    newton_iters: int = 3  # intercept search: crossing refinement iterations
 
     @classmethod
     def from_dict(cls, cfg: Mapping[str, Any] | None) -> EKFConfig:
@@ -105,7 +114,7 @@ class EKFConfig:
         if isinstance(cfg, cls):
             return cfg
         if not isinstance(cfg, Mapping):
-            raise ValueError(f"ekf config: expected a mapping, got {type(cfg).__name__}")
+            raise TypeError(f"ekf config: expected a mapping, got {type(cfg).__name__}")
         valid = [f.name for f in fields(cls)]
         unknown = sorted(set(cfg) - set(valid))
         if unknown:
@@ -128,7 +137,7 @@ class EKFConfig:
             if num(name) < 0:
                 raise ValueError(f"ekf.{name} must be >= 0, got {getattr(self, name)!r}")
         if not isinstance(self.estimate_inv_length, bool):
-            raise ValueError(f"ekf.estimate_inv_length must be true/false, "
+            raise TypeError(f"ekf.estimate_inv_length must be true/false, "
                              f"got {self.estimate_inv_length!r}")
         for name, lo in (("init_samples", 3), ("newton_iters", 1),
                          ("reinit_after_rejects", self.init_samples)):
@@ -176,15 +185,22 @@ def _field_and_jacobian(s: np.ndarray, k_fixed: float) -> tuple[np.ndarray, np.n
     sp = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     f = np.zeros(n)
     f[:3] = v
-    f[3:6] = -k * sp * v
+    f[3:6] = (-k * sp) * v
     f[5] -= GRAVITY
-    jac = np.zeros((n, n))
-    jac[0:3, 3:6] = _I3
-    # |v| -> 0: v v^T / |v| -> 0, so the limit of d(a)/d(v) is 0
-    jac[3:6, 3:6] = -k * (sp * _I3 + np.outer(v, v) / sp) if sp > 0 else 0.0
+    jac = _JAC0[n].copy()  # p-rows: [0, I, 0]
+    if sp > 0:  # |v| -> 0: v v^T / |v| -> 0, so d(a)/d(v) -> 0
+        jac[3:6, 3:6] = (-k / sp) * (v[:, None] * v[None, :])
+        jac[3, 3] -= k * sp
+        jac[4, 4] -= k * sp
+        jac[5, 5] -= k * sp
     if n == 7:
         jac[3:6, 6] = -sp * v
     return f, jac
+
+
+_JAC0 = {n: np.zeros((n, n)) for n in (6, 7)}
+for _j in _JAC0.values():
+    _j[0:3, 3:6] = _I3
 
 
 def rk4_with_jacobian(s: np.ndarray, h: float, k_fixed: float) -> tuple[np.ndarray, np.ndarray]:

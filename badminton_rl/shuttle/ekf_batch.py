@@ -24,7 +24,7 @@ from badminton_rl.shuttle.dynamics import GRAVITY
 from badminton_rl.shuttle.ekf import STAT_KEYS, EKFConfig, MeasStatus
 from badminton_rl.shuttle.intercept import InterceptStatus, find_intercept_batch
 
-__all__ = ["ShuttleEKFBatch", "InterceptBatch", "propagate_batch"]
+__all__ = ["InterceptBatch", "ShuttleEKFBatch", "propagate_batch"]
 
 
 @dataclass
@@ -104,7 +104,7 @@ class ShuttleEKFBatch:
         self._k0 = 1.0 / self.cfg.length
         self._search = self.cfg.search_params()
         self._sigma_init = math.hypot(self.cfg.meas_std, self.cfg.init_resid_floor)
-        z = dict(dtype=dtype, device=self.device)
+        z = {"dtype": dtype, "device": self.device}
         B, n, M = self.B, self.n, self.M
         self.x = torch.zeros(B, n, **z)
         self.P = torch.eye(n, **z).repeat(B, 1, 1)
@@ -302,7 +302,7 @@ class ShuttleEKFBatch:
     # ------------------------------------------------------------------------- prediction
     def predict_intercept(self, t_now: torch.Tensor | float | None = None) -> InterceptBatch:
         """:meth:`ShuttleEKF.predict_intercept` for every flight (``NOT_ACTIVE`` rows NaN)."""
-        B, z = self.B, dict(dtype=self.dtype, device=self.device)
+        B, z = self.B, {"dtype": self.dtype, "device": self.device}
         status = torch.full((B,), int(InterceptStatus.NOT_ACTIVE), dtype=torch.long,
                             device=self.device)
         pos, vel = torch.full((B, 3), math.nan, **z), torch.full((B, 3), math.nan, **z)

@@ -20,8 +20,9 @@ Algorithm (same decisions in both versions):
    retried with half the step (down to ``min_step``) so an apex just above the band is not
    stepped over.
 3. **Refine.** The crossing time inside the bracket is found by Newton on the RK4 map itself,
-   ``g(tau) = z(RK4(s0, tau)) - z_cross``, ``g' = vz``, started from linear interpolation and
-   safeguarded by bisection; 2-3 iterations reach 1e-12 s. The hit state is ``RK4(s0, tau)``.
+   ``g(tau) = z(RK4(s0, tau)) - z_cross``, ``g' = vz``, started from the root of the cubic
+   Hermite through both ends of the step (error ~h^4) and safeguarded by bisection; 1-2
+   iterations reach 1e-9 s. The hit state is ``RK4(s0, tau)``.
 
 Times are relative to the given state (s); positions m, velocities m/s, world frame.
 """
@@ -40,10 +41,10 @@ from badminton_rl.shuttle.dynamics import GRAVITY
 __all__ = [
     "InterceptStatus",
     "SearchParams",
-    "rk4_scalar",
     "find_intercept",
     "find_intercept_batch",
     "quat_from_z_axis_scalar",
+    "rk4_scalar",
 ]
 
 
@@ -62,11 +63,12 @@ class SearchParams:
     """Settings of the intercept search (see the module docstring)."""
 
     z_cross: float = 1.6  # m, crossing level (top of the interception band), crossed descending
-    step_scale: float = 0.25  # step = step_scale / (k |v|), dimensionless
-    max_step: float = 0.06  # s
+    step_scale: float = 0.3  # step = step_scale / (k |v|), dimensionless
+    max_step: float = 0.08  # s
     min_step: float = 1e-3  # s, smallest retry step near an apex
     max_horizon: float = 3.0  # s
-    newton_iters: int = 4  # refinement iterations (the scalar version stops early at 1e-12 s)
+    newton_iters: int = 3  # refinement iterations (the scalar version stops at time_tol)
+    time_tol: float = 1e-9  # s, Newton step below which the scalar refinement stops
     max_iters: int = 200  # safety bound on the number of steps
 
 
@@ -115,7 +117,7 @@ def find_intercept(pos: tuple[float, float, float], vel: tuple[float, float, flo
     t = 0.0
     h_cap = prm.max_step
     for _ in range(prm.max_iters):
-        px, py, pz, vx, vy, vz = s
+        pz, vx, vy, vz = s[2:]
         if pz <= zc and vz <= 0.0:
             return InterceptStatus.NO_CROSSING, math.nan, nan3, nan3
         rate = k * math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -125,8 +127,9 @@ def find_intercept(pos: tuple[float, float, float], vel: tuple[float, float, flo
         s1 = rk4_scalar(*s, h, k)
         if s1[2] <= zc:
             if pz > zc:
-                tau, hit = _refine_scalar(s, s1[2], h, k, prm)
-                return InterceptStatus.OK, t + tau, hit[:3], hit[3:]
+                tau, hit = _refine_scalar(s, s1, h, k, prm)
+                # z is z_cross by definition (the RK4 state misses it by < 1e-8 m)
+                return InterceptStatus.OK, t + tau, (hit[0], hit[1], zc), hit[3:]
             if s1[5] < 0.0 and h > prm.min_step:  # stepped over an apex below z_cross: retry
                 h_cap = 0.5 * h
                 continue
@@ -136,11 +139,27 @@ def find_intercept(pos: tuple[float, float, float], vel: tuple[float, float, flo
     return InterceptStatus.HORIZON, math.nan, nan3, nan3
 
 
-def _refine_scalar(s0: tuple, z1: float, h: float, k: float, prm: SearchParams) -> tuple:
+def _hermite_root(z0: float, dz0: float, z1: float, dz1: float, h: float, zc: float) -> float:
+    """Root in [0, h] of the cubic Hermite z(t) through (0, z0, dz0), (h, z1, dz1): the
+    starting guess of the refinement (error ~h^4, so 1-2 Newton steps on RK4 finish the job)."""
+    u = (z0 - zc) / (z0 - z1)
+    a, b = h * dz0, h * dz1
+    for _ in range(3):
+        u2 = u * u
+        f = ((2 * u2 * u - 3 * u2 + 1) * z0 + (u2 * u - 2 * u2 + u) * a
+             + (-2 * u2 * u + 3 * u2) * z1 + (u2 * u - u2) * b - zc)
+        df = (6 * u2 - 6 * u) * (z0 - z1) + (3 * u2 - 4 * u + 1) * a + (3 * u2 - 2 * u) * b
+        if df >= 0.0:
+            break
+        u = min(max(u - f / df, 0.0), 1.0)
+    return u * h
+
+
+def _refine_scalar(s0: tuple, s1: tuple, h: float, k: float, prm: SearchParams) -> tuple:
     """Crossing time tau in (0, h] of z = z_cross from state s0 (z(0) > z_cross >= z(h))."""
     zc = prm.z_cross
     lo, hi = 0.0, h
-    tau = h * (s0[2] - zc) / (s0[2] - z1)
+    tau = _hermite_root(s0[2], s0[5], s1[2], s1[5], h, zc)
     for _ in range(prm.newton_iters):
         s = rk4_scalar(*s0, tau, k)
         g = s[2] - zc
@@ -151,10 +170,9 @@ def _refine_scalar(s0: tuple, z1: float, h: float, k: float, prm: SearchParams) 
         nxt = tau - g / s[5] if s[5] < 0.0 else -1.0
         if not lo <= nxt <= hi:  # inclusive: a converged tau must stay put
             nxt = 0.5 * (lo + hi)
-        done = abs(nxt - tau) < 1e-12
+        if abs(nxt - tau) < prm.time_tol:
+            return tau, s
         tau = nxt
-        if done:
-            break
     return tau, rk4_scalar(*s0, tau, k)
 
 
@@ -247,7 +265,8 @@ def find_intercept_batch(pos: torch.Tensor, vel: torch.Tensor, k: torch.Tensor,
     h_cap = torch.full_like(t, prm.max_step)
     zc = prm.z_cross
     # bracket: state at the start of the crossing step, its end z and length
-    s0p, s0v, z1, hb = p.clone(), v.clone(), torch.zeros_like(t), torch.ones_like(t)
+    s0p, s0v, hb = p.clone(), v.clone(), torch.ones_like(t)
+    z1, vz1 = torch.zeros_like(t), torch.zeros_like(t)
     found = torch.zeros(B, dtype=torch.bool, device=pos.device)
     for _ in range(prm.max_iters):
         below = run & (p[:, 2] <= zc) & (v[:, 2] <= 0.0)
@@ -264,7 +283,8 @@ def find_intercept_batch(pos: torch.Tensor, vel: torch.Tensor, k: torch.Tensor,
         end_below = run & (p1[:, 2] <= zc)
         cross = end_below & (p[:, 2] > zc)
         retry = end_below & ~cross & (v1[:, 2] < 0.0) & (h > prm.min_step)
-        s0p[cross], s0v[cross], z1[cross], hb[cross] = p[cross], v[cross], p1[cross, 2], h[cross]
+        s0p[cross], s0v[cross], hb[cross] = p[cross], v[cross], h[cross]
+        z1[cross], vz1[cross] = p1[cross, 2], v1[cross, 2]
         found |= cross
         status[cross] = InterceptStatus.OK
         run = run & ~cross
@@ -273,19 +293,33 @@ def find_intercept_batch(pos: torch.Tensor, vel: torch.Tensor, k: torch.Tensor,
         t = torch.where(adv[:, 0], t + h, t)
         h_cap = torch.where(retry, 0.5 * h, torch.where(adv[:, 0], (2.0 * h).clamp_max(
             prm.max_step), h_cap))
-    return _refine_batch(status, found, t, s0p, s0v, z1, hb, k, prm)
+    return _refine_batch(status, found, t, s0p, s0v, z1, vz1, hb, k, prm)
 
 
 def _refine_batch(status: torch.Tensor, found: torch.Tensor, t: torch.Tensor, p0: torch.Tensor,
-                  v0: torch.Tensor, z1: torch.Tensor, h: torch.Tensor, k: torch.Tensor,
-                  prm: SearchParams) -> BatchIntercept:
+                  v0: torch.Tensor, z1: torch.Tensor, vz1: torch.Tensor, h: torch.Tensor,
+                  k: torch.Tensor, prm: SearchParams) -> BatchIntercept:
     """:func:`_refine_scalar` for the flights with a bracket (fixed number of iterations)."""
     zc = prm.z_cross
     h = torch.where(found, h, torch.ones_like(h))
     z0 = torch.where(found, p0[:, 2], torch.full_like(h, zc + 1.0))
     z1 = torch.where(found, z1, torch.full_like(h, zc - 1.0))
+    dz0 = torch.where(found, v0[:, 2], -torch.ones_like(h))
+    dz1 = torch.where(found, vz1, -torch.ones_like(h))
+    # _hermite_root, vectorised
+    u = (z0 - zc) / (z0 - z1)
+    a, b = h * dz0, h * dz1
+    going = torch.ones_like(found)
+    for _ in range(3):
+        u2 = u * u
+        f = ((2 * u2 * u - 3 * u2 + 1) * z0 + (u2 * u - 2 * u2 + u) * a
+             + (-2 * u2 * u + 3 * u2) * z1 + (u2 * u - u2) * b - zc)
+        df = (6 * u2 - 6 * u) * (z0 - z1) + (3 * u2 - 4 * u + 1) * a + (3 * u2 - 2 * u) * b
+        going = going & (df < 0)
+        step = f / torch.where(going, df, -torch.ones_like(df))
+        u = torch.where(going, (u - step).clamp(0.0, 1.0), u)
+    tau = u * h
     lo, hi = torch.zeros_like(h), h.clone()
-    tau = h * (z0 - zc) / (z0 - z1)
     for _ in range(prm.newton_iters):
         p, v = _rk4_batch(p0, v0, tau, k)
         g = p[:, 2] - zc
@@ -298,6 +332,7 @@ def _refine_batch(status: torch.Tensor, found: torch.Tensor, t: torch.Tensor, p0
         tau = torch.where(ok, nxt, 0.5 * (lo + hi))
     p, v = _rk4_batch(p0, v0, tau, k)
     nan = torch.full_like(p, torch.nan)
+    p = torch.cat((p[:, :2], torch.full_like(p[:, 2:], zc)), -1)  # z = z_cross by definition
     pos_w = torch.where(found.unsqueeze(-1), p, nan)
     vel_w = torch.where(found.unsqueeze(-1), v, nan)
     quat = quat_from_z_axis(-torch.where(found.unsqueeze(-1), v, torch.ones_like(v)))

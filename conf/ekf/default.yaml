@@ -25,8 +25,8 @@ frame_period: 0.01           # s, nominal mocap period (100 Hz), only for counti
 # --- prediction
 activation_time: 0.36        # s of flight seen before predict_intercept answers (paper 4.2.2.2)
 band: [1.5, 1.6]             # m, interception band; target = first crossing of band[1] while descending
-step_scale: 0.25             # intercept search: RK4 step = step_scale / (k |v|)
-max_step: 0.06               # s, intercept search: longest step
+step_scale: 0.3              # intercept search: RK4 step = step_scale / (k |v|)
+max_step: 0.08               # s, intercept search: longest step
 min_step: 0.001              # s, intercept search: shortest retry step near an apex
 max_horizon: 3.0             # s, intercept search: no crossing within this -> "no intercept"
-newton_iters: 4              # intercept search: Newton/bisection iterations on the crossing
+newton_iters: 3              # intercept search: Newton/bisection iterations on the crossing

@@ -1,0 +1,131 @@
+"""The badminton task env on Warp's CPU device (4 worlds): shapes, NaNs, resets, bad input."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from badminton_rl.envs.badminton import OBS_GROUPS
+from badminton_rl.mdp import observations as om
+
+
+@pytest.fixture(scope="module")
+def env(make_env):
+    return make_env(4, ("stage=s2",))
+
+
+def test_obs_groups_and_shapes_target_known(env):
+    obs = env.get_observations()
+    assert set(obs.keys()) == {g for groups in OBS_GROUPS.values() for g in groups}
+    assert obs["policy"].shape == (4, 87 + 25 * 63)
+    assert obs["critic"].shape == (4, sum(d for _, d in om.critic_layout()))
+    assert sum(d for _, d in om.actor_layout(env.cfg.obs)) == obs["policy"].shape[1]
+    # the 87-D current block matches the paper's count
+    assert sum(om._TERMS[t][0] for t in om.TARGET_KNOWN) == 87
+
+
+def test_prediction_free_shapes(make_env):
+    env = make_env(2, ("obs=prediction_free", "obs.short_history=3", "obs.long_history=4"))
+    obs = env.get_observations()
+    assert obs["policy"].shape == (2, 77 + 18 + 7 * 63)
+    o, *_ = env.step(torch.zeros(2, 21))
+    # the shuttle history block is world positions of the active flight, newest first
+    block = o["policy"][:, 77:95].reshape(2, 6, 3)
+    hist = env.schedule.shuttle_history(env.episode_length_buf, 6)
+    assert torch.allclose(block, hist)
+
+
+def test_no_nans_over_200_random_steps_and_resets(env):
+    g = torch.Generator().manual_seed(0)
+    done_any = torch.zeros(4, dtype=torch.bool)
+    for _ in range(200):
+        a = torch.randn(4, 21, generator=g)
+        obs, rew, dones, extras = env.step(a)
+        assert torch.isfinite(obs["policy"]).all() and torch.isfinite(obs["critic"]).all()
+        assert torch.isfinite(rew).all()
+        assert extras["time_outs"].dtype == torch.bool
+        done_any |= dones
+    assert done_any.any(), "random actions should make some world fall within 4 s"
+
+
+def test_a_fallen_world_is_reset_alone(env):
+    env.step(torch.zeros(4, 21))
+    steps_before = env.episode_length_buf.clone()
+    env.sim.qpos[2, 2] = 0.2  # world 2's pelvis on the floor: a fall
+    _, _, dones, extras = env.step(torch.zeros(4, 21))
+    assert dones.tolist() == [False, False, True, False]
+    assert not extras["time_outs"][2]
+    assert env.episode_length_buf[2] == 0
+    assert torch.equal(env.episode_length_buf[[0, 1, 3]], steps_before[[0, 1, 3]] + 1)
+    assert env.sim.qpos[2, 2] > 0.5  # back on its feet
+
+
+def test_nan_actions_name_the_worlds(env):
+    a = torch.zeros(4, 21)
+    a[1, 3] = float("nan")
+    a[3, 0] = float("inf")
+    with pytest.raises(ValueError, match=r"world\(s\) \[1, 3\]"):
+        env.step(a)
+
+
+def test_wrong_action_shape(env):
+    with pytest.raises(ValueError, match=r"shape \(4, 21\)"):
+        env.step(torch.zeros(4, 20))
+
+
+def test_randomized_parameters_fresh_and_in_range(make_env):
+    env = make_env(4, ("stage=s3",))
+    c = env.cfg.domain_rand
+    cur = {k: v.clone() for k, v in env.rand.current().items()}
+    lo, hi = c.friction_range
+    assert ((cur["friction"] >= lo) & (cur["friction"] <= hi)).all()
+    lo, hi = c.base_com_range
+    assert ((cur["base_com_offset"] >= lo - 1e-6) & (cur["base_com_offset"] <= hi + 1e-6)).all()
+    lo, hi = c.joint_friction_range
+    assert ((cur["joint_friction"] >= lo) & (cur["joint_friction"] <= hi)).all()
+    lo, hi = c.added_inertia_range
+    assert ((cur["added_inertia"] >= lo - 1e-6) & (cur["added_inertia"] <= hi + 1e-6)).all()
+    # worlds differ from each other
+    assert cur["friction"][:, 0].unique().numel() == 4
+    mask = torch.tensor([True, False, False, False])
+    env._reset(mask)
+    new = env.rand.current()
+    assert not torch.allclose(new["friction"][0], cur["friction"][0])
+    assert torch.equal(new["friction"][1:], cur["friction"][1:])
+    assert not torch.allclose(new["joint_friction"][0], cur["joint_friction"][0])
+
+
+def test_nominal_parameters_when_randomization_off(env):
+    assert not env.randomize
+    assert env.rand.fields == {} or all(
+        torch.equal(v[0], v[1]) for v, _ in env.rand.fields.values())
+
+
+def test_unknown_obs_variant(make_env):
+    with pytest.raises(ValueError, match="unknown observation variant"):
+        make_env(2, ("obs.variant=blind",))
+
+
+def test_unknown_env_key(make_env):
+    from badminton_rl.cfgutil import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown key.*termination"):
+        make_env(2, ("+env.terminaton.max_tilt=1.0",))
+
+
+def test_obs_groups_must_exist(env):
+    from rsl_rl.utils import resolve_obs_groups
+
+    with pytest.raises(ValueError):
+        resolve_obs_groups(env.get_observations(), {"actor": ["proprio"], "critic": ["critic"]},
+                           ["actor", "critic"])
+
+
+def test_dataset_missing_fields(small_dataset_path):
+    from badminton_rl.mdp.targets import ScheduleConfig, TargetSchedule
+    from badminton_rl.shuttle.dataset import TargetDataset
+
+    ds = TargetDataset.load(small_dataset_path)
+    ds.flight_pos = None
+    with pytest.raises(ValueError, match="flight_pos"):
+        TargetSchedule(ds, 2, 0.02, ScheduleConfig(), "cpu", need_flights=True)

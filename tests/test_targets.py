@@ -1,0 +1,56 @@
+"""The six-target hit schedule (no simulator)."""
+
+from __future__ import annotations
+
+import torch
+
+from badminton_rl.mdp.targets import ScheduleConfig, TargetSchedule
+from badminton_rl.shuttle.dataset import TargetDataset
+
+
+def test_targets_advance_six_times_per_episode(small_dataset_path):
+    ds = TargetDataset.load(small_dataset_path)
+    n, dt = 8, 0.02
+    sch = TargetSchedule(ds, n, dt, ScheduleConfig(num_targets=6, recovery_s=1.0), "cpu")
+    sch.resample(torch.ones(n, dtype=torch.bool), torch.Generator().manual_seed(0))
+    step = torch.zeros(n, dtype=torch.long)
+    hits = torch.zeros(n, dtype=torch.long)
+    seen_targets = [set() for _ in range(n)]
+    while not sch.done(step).all():
+        step = step + (~sch.done(step)).long()
+        st = sch.state(step)
+        assert (st.time_to_hit[~st.hit_now] != 0).all()
+        hits += st.hit_now.long()
+        for i in range(n):
+            seen_targets[i].add(int(sch.idx[i, sch.active[i]]))
+        sch.advance(st.hit_now)
+    assert hits.tolist() == [6] * n
+    assert (sch.active == 5).all()
+    # lead time between instants equals the dataset's rounded interception times
+    lead = torch.diff(sch.hit_step, dim=1)
+    assert torch.equal(lead, sch.flight_steps[sch.idx[:, 1:]])
+    assert (lead >= int(0.8 / dt) - 1).all()
+    assert torch.equal(sch.end_step, sch.hit_step[:, -1] + 50)
+
+
+def test_resample_only_masked(small_dataset_path):
+    ds = TargetDataset.load(small_dataset_path)
+    sch = TargetSchedule(ds, 4, 0.02, ScheduleConfig(), "cpu")
+    g = torch.Generator().manual_seed(1)
+    sch.resample(torch.ones(4, dtype=torch.bool), g)
+    before = sch.idx.clone()
+    sch.resample(torch.tensor([False, True, False, False]), g)
+    assert torch.equal(sch.idx[[0, 2, 3]], before[[0, 2, 3]])
+    assert not torch.equal(sch.idx[1], before[1])
+
+
+def test_target_state_matches_dataset(small_dataset_path):
+    ds = TargetDataset.load(small_dataset_path)
+    sch = TargetSchedule(ds, 3, 0.02, ScheduleConfig(), "cpu")
+    sch.resample(torch.ones(3, dtype=torch.bool), torch.Generator().manual_seed(2))
+    st = sch.state(torch.zeros(3, dtype=torch.long))
+    k0 = sch.idx[:, 0]
+    assert torch.equal(st.pos_w, ds.hit_pos[k0])
+    assert torch.equal(st.quat_w, ds.hit_quat[k0])
+    assert torch.equal(st.targets_left, torch.full((3,), 6))
+    assert torch.allclose(st.time_to_hit, sch.hit_step[:, 0].float() * 0.02)

@@ -16,6 +16,16 @@ from omegaconf import DictConfig, OmegaConf
 from badminton_rl.cfgutil import to_plain
 
 
+def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """Compose ``conf/train.yaml`` with Hydra overrides, outside a Hydra app (tools, tests)."""
+    from hydra import compose, initialize_config_dir
+
+    from badminton_rl.sim.simulator import REPO_ROOT
+
+    with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
+        return compose("train", overrides=list(overrides))
+
+
 def agent_cfg(cfg: DictConfig) -> dict:
     """The rsl-rl runner config (a fresh plain copy: OnPolicyRunner mutates what it is given)."""
     agent = copy.deepcopy(to_plain(cfg.agent))

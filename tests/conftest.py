@@ -10,15 +10,6 @@ import torch
 os.environ.setdefault("WARP_QUIET", "1")
 
 
-def compose_train(overrides: list[str]):
-    from hydra import compose, initialize_config_dir
-
-    from badminton_rl.sim.simulator import REPO_ROOT
-
-    with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
-        return compose("train", overrides=overrides)
-
-
 @pytest.fixture(scope="session")
 def small_dataset_path(tmp_path_factory):
     """A real generated dataset (100 k raw flights, ~10 k kept), saved once per session."""
@@ -33,9 +24,10 @@ def small_dataset_path(tmp_path_factory):
 def make_env(small_dataset_path):
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.train import compose_config
 
     def _make(num_envs: int = 4, overrides: tuple[str, ...] = ()):
-        cfg = compose_train([f"num_envs={num_envs}", "device=cpu",
+        cfg = compose_config([f"num_envs={num_envs}", "device=cpu",
                              f"env.dataset.path={small_dataset_path}", *overrides])
         torch.manual_seed(0)
         return BadmintonEnv(env_config_from_hydra(cfg))

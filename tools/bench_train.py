@@ -22,10 +22,8 @@ from pathlib import Path
 
 import torch
 import warp as wp
-from hydra import compose, initialize_config_dir
 
 import mujoco_warp as mjw
-from badminton_rl.sim.simulator import REPO_ROOT
 
 
 def _sync(env) -> None:
@@ -112,13 +110,11 @@ def main() -> None:
 
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
-    from badminton_rl.train import agent_cfg
+    from badminton_rl.train import agent_cfg, compose_config
 
     rows = []
     for n in a.nworld:
-        with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
-            cfg = compose("train", overrides=[f"num_envs={n}", f"device={a.device}"]
-                          + list(a.overrides))
+        cfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides))
         if torch.cuda.is_available():
             torch.cuda.reset_peak_memory_stats()
         t0 = time.perf_counter()

@@ -252,7 +252,7 @@ def main() -> None:
         plot(args.out / name, taus, curves, title, paper, dpi=120)
         if args.docs:
             (ROOT / "docs/figures").mkdir(parents=True, exist_ok=True)
-            plot(ROOT / "docs/figures" / f"ekf_{name}", taus, curves, title, paper, dpi=70)
+            plot(ROOT / "docs/figures" / f"ekf_{name}", taus, curves, title, paper, dpi=90)
     result["elapsed_s"] = round(time.perf_counter() - t0, 1)
     (args.out / "ekf_eval.json").write_text(json.dumps(result, indent=1))
     print(f"wrote {args.out}/fig5_nominal.png, fig11_alpha.png, ekf_eval.json "

@@ -106,6 +106,7 @@ class BadmintonEnv(VecEnv):
         reward = torch.nan_to_num(self.rewards.compute(state), nan=0.0, posinf=0.0, neginf=0.0)
         reward = torch.where(invalid, 0.0, reward)
         self.hitlog.record(state, self.dt)
+        self.hitlog.record_terms(self.rewards)
         self.schedule.advance(state.target.hit_now)
 
         fell = fallen(state, self.cfg.termination) & ~invalid

@@ -40,6 +40,8 @@ class HitLog:
         self.torque_sq = torch.zeros(num_envs, device=device)  # sum of tau^2 dt this episode
         self.hits = torch.zeros(num_envs, device=device)  # scheduled instants this episode
         self.last: dict[str, torch.Tensor] = {}
+        self.term_sum: torch.Tensor | None = None  # per-term reward summed over worlds and steps
+        self.steps = 0
 
     def record(self, s: MdpState, dt: float) -> None:
         tau, qd = s.robot.joint_torque, s.robot.joint_vel
@@ -53,6 +55,14 @@ class HitLog:
         self.hits += m
         self.hit_sum += torch.stack([(e[k] * m).sum() for k in HIT_KEYS])
         self.hit_count += m.sum()
+
+    def record_terms(self, rewards) -> None:
+        """Add this step's weighted per-term rewards (summed over worlds)."""
+        vals = torch.stack([rewards.last_terms[t].sum() for t in rewards.term_names]) \
+            if rewards.term_names else torch.zeros(0, device=self.hit_sum.device)
+        self.term_sum = vals if self.term_sum is None else self.term_sum + vals
+        self._names_for_terms = list(rewards.term_names)
+        self.steps += 1
 
     def end_episodes(self, dones, fell, invalid, rewards) -> None:
         d = dones.float()
@@ -70,6 +80,9 @@ class HitLog:
         parts = [self.hit_sum, self.hit_count.view(1), self.ep_sum]
         if self.reward_sum is not None:
             parts.append(self.reward_sum)
+        nterm = 0 if self.term_sum is None else self.term_sum.numel()
+        if nterm:
+            parts.append(self.term_sum)
         vals = torch.cat(parts).tolist()  # the one host sync of the interval
         nh = len(HIT_KEYS)
         hit, count = vals[:nh], vals[nh]
@@ -87,11 +100,19 @@ class HitLog:
                 log["Episode/energy_per_hit"] = ep["energy"] / ep["hits"]
                 log["Episode/torque_sq_per_hit"] = ep["torque_sq"] / ep["hits"]
             if self.reward_sum is not None:
-                rs = vals[nh + 1 + len(EP_KEYS):]
+                base = nh + 1 + len(EP_KEYS)
+                rs = vals[base: base + len(self._term_names)]
                 log.update({f"Episode_Reward/{t}": v / n for t, v in zip(self._term_names, rs)})
+        if nterm and self.steps:
+            denom = self.steps * self.energy.numel()
+            log.update({f"Reward_step/{t}": v / denom
+                        for t, v in zip(self._names_for_terms, vals[len(vals) - nterm:])})
         self.hit_sum.zero_()
         self.hit_count.zero_()
         self.ep_sum.zero_()
         if self.reward_sum is not None:
             self.reward_sum.zero_()
+        if self.term_sum is not None:
+            self.term_sum.zero_()
+        self.steps = 0
         return log

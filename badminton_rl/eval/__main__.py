@@ -16,9 +16,7 @@ import json
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-
-from badminton_rl.sim.simulator import REPO_ROOT
+from badminton_rl.train import compose_config
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -48,8 +46,7 @@ def main(argv: list[str] | None = None) -> dict:
                  f"env.dataset.path=data/targets_seed{a.dataset_seed}.pt"]
     if meta.get("obs_variant"):
         overrides.append(f"obs={meta['obs_variant']}")
-    with initialize_config_dir(config_dir=str(REPO_ROOT / "conf"), version_base="1.3"):
-        cfg = compose("train", overrides=overrides + list(a.overrides))
+    cfg = compose_config(overrides + list(a.overrides))
     env = BadmintonEnv(env_config_from_hydra(cfg))
     want = (meta.get("obs_sizes") or {}).get("policy")
     have = int(env.get_observations()["policy"].shape[-1])

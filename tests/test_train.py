@@ -1,0 +1,158 @@
+"""Training end to end on Warp's CPU device: S1 two iterations, S2 resumed from it, checkpoints,
+export; safe and clear checkpoint loading."""
+
+from __future__ import annotations
+
+import glob
+import pickle
+from pathlib import Path
+
+import pytest
+import torch
+
+from badminton_rl.rl.checkpoint import CheckpointError, load_checkpoint
+from badminton_rl.train import compose_config as compose_train
+
+
+def _tags(log_dir: Path) -> set[str]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ev = EventAccumulator(str(log_dir))
+    ev.Reload()
+    return set(ev.Tags()["scalars"])
+
+
+@pytest.fixture(scope="module")
+def s1_run(tmp_path_factory, small_dataset_path):
+    from badminton_rl.train import run
+
+    out = tmp_path_factory.mktemp("s1")
+    cfg = compose_train(["stage=s1", "num_envs=8", "device=cpu", "max_iterations=2",
+                         f"env.dataset.path={small_dataset_path}", "agent.num_steps_per_env=8"])
+    summary = run(cfg, str(out))
+    return out, summary
+
+
+def test_s1_trains_and_logs_every_term(s1_run):
+    out, summary = s1_run
+    assert summary["iteration"] == 2
+    assert (out / "model_last.pt").is_file()
+    tags = _tags(out)
+    from badminton_rl.envs.stage import build_stage
+
+    stage = compose_train(["stage=s1"]).stage
+    manager, _ = build_stage(stage, 1, "cpu", 0.02)
+    for term in manager.term_names:
+        assert f"Reward_step/{term}" in tags, term
+    assert "Perf/env_steps_per_s" in tags and "Hit/count" in tags
+
+
+def test_s2_resumes_from_s1(s1_run, tmp_path, small_dataset_path):
+    from badminton_rl.train import run
+
+    out, _ = s1_run
+    cfg = compose_train(["stage=s2", "num_envs=8", "device=cpu", "max_iterations=1",
+                         f"env.dataset.path={small_dataset_path}", "agent.num_steps_per_env=8",
+                         f"resume={out / 'model_last.pt'}"])
+    summary = run(cfg, str(tmp_path))
+    assert summary["iteration"] == 3
+    data = load_checkpoint(tmp_path / "model_last.pt")
+    stages = data["infos"]["stages"]
+    assert [s["stage"] for s in stages] == ["s1", "s2"]
+    assert [s["iterations"] for s in stages] == [2, 1]
+    assert data["infos"]["env"]["curriculum"] is not None
+    assert "Curriculum/sigma_p" in _tags(tmp_path)
+
+
+def test_resume_gives_identical_actions_and_iteration(s1_run, small_dataset_path):
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.rl.runner import BadmintonRunner
+    from badminton_rl.train import agent_cfg
+
+    out, _ = s1_run
+    cfg = compose_train(["stage=s1", "num_envs=4", "device=cpu",
+                         f"env.dataset.path={small_dataset_path}"])
+    env = BadmintonEnv(env_config_from_hydra(cfg))
+    obs = env.get_observations()
+    runners = []
+    for _ in range(2):
+        r = BadmintonRunner(env, agent_cfg(cfg), log_dir=None, device="cpu")
+        r.load(str(out / "model_last.pt"))
+        runners.append(r)
+    a0 = runners[0].get_inference_policy()(obs)
+    a1 = runners[1].get_inference_policy()(obs)
+    assert torch.equal(a0, a1)
+    assert runners[0].current_learning_iteration == runners[1].current_learning_iteration == 2
+    saved = load_checkpoint(out / "model_last.pt")
+    o0 = runners[0].alg.optimizer.state_dict()["state"]
+    k = next(iter(o0))
+    assert torch.equal(o0[k]["exp_avg"], saved["optimizer_state_dict"]["state"][k]["exp_avg"])
+
+
+def test_export_matches_eager_actor(s1_run, tmp_path):
+    from badminton_rl.rl.export import actor_from_checkpoint, export
+
+    out, _ = s1_run
+    meta = export(out / "model_last.pt", tmp_path)
+    jit = torch.jit.load(str(tmp_path / "policy.pt"))
+    actor = actor_from_checkpoint(load_checkpoint(out / "model_last.pt"))
+    x = torch.randn(16, meta["obs_sizes"]["policy"])
+    from tensordict import TensorDict
+
+    eager = actor(TensorDict({"policy": x}, batch_size=[16]))
+    assert torch.allclose(jit(x), eager, atol=1e-5)
+    assert meta["joint_names"][0] == "left_hip_pitch" and len(meta["joint_names"]) == 21
+    assert meta["action_scale"] == 0.25
+    assert sum(d for _, d in meta["actor_layout"]) == meta["obs_sizes"]["policy"]
+    assert meta["pd_gains"]["left_knee"] == [50.0, 10.0]
+    assert (tmp_path / "checkpoint.pt").stat().st_size < 16 * 2**20
+
+
+def test_truncated_checkpoint_clear_error(s1_run, tmp_path):
+    out, _ = s1_run
+    raw = (out / "model_last.pt").read_bytes()
+    bad = tmp_path / "truncated.pt"
+    bad.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_checkpoint(bad)
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_checkpoint(garbage)
+    with pytest.raises(CheckpointError, match="not found"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+class _Evil:
+    def __reduce__(self):
+        return (Path.touch, (Path("/tmp/badminton_rl_pwned"),))
+
+
+def test_checkpoint_never_executes_code(tmp_path):
+    p = tmp_path / "evil.pt"
+    torch.save({"actor_state_dict": {}, "payload": _Evil()}, p, pickle_module=pickle)
+    Path("/tmp/badminton_rl_pwned").unlink(missing_ok=True)
+    with pytest.raises(CheckpointError):
+        load_checkpoint(p)
+    assert not Path("/tmp/badminton_rl_pwned").exists()
+
+
+def test_obs_size_mismatch_refused(s1_run, small_dataset_path):
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.rl.runner import BadmintonRunner
+    from badminton_rl.train import agent_cfg
+
+    out, _ = s1_run
+    cfg = compose_train(["stage=s1", "num_envs=2", "device=cpu", "obs.long_history=10",
+                         f"env.dataset.path={small_dataset_path}"])
+    env = BadmintonEnv(env_config_from_hydra(cfg))
+    r = BadmintonRunner(env, agent_cfg(cfg), log_dir=None, device="cpu")
+    with pytest.raises(CheckpointError, match=r"size 1662.*size 1032"):
+        r.load(str(out / "model_last.pt"))
+
+
+def test_no_stray_temp_files(s1_run):
+    out, _ = s1_run
+    assert not glob.glob(str(out / ".*.tmp"))

@@ -171,7 +171,7 @@ class BatchedSim:
         self._sensor_slices = self._index_sensors()
         self.invalid_count = 0  # worlds found invalid since construction (host counter)
 
-        self._graph = None
+        self._graph = self._fwd_graph = self._reset_graph = None
         self._warm_and_capture()
 
     # ----------------------------------------------------------------------------- names
@@ -240,10 +240,17 @@ class BatchedSim:
         # The first call compiles every kernel; CUDA graphs can only be captured after that.
         with wp.ScopedDevice(self.wp_device):
             mjw.step(self.m, self.d)
+            mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
             if self.is_cuda and self.cfg.cuda_graph:
                 with wp.ScopedCapture(device=self.wp_device) as cap:
                     self._physics()
                 self._graph = cap.graph
+                with wp.ScopedCapture(device=self.wp_device) as cap:
+                    mjw.forward(self.m, self.d)
+                self._fwd_graph = cap.graph
+                with wp.ScopedCapture(device=self.wp_device) as cap:
+                    mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
+                self._reset_graph = cap.graph
         self.reset(torch.ones(self.nworld, dtype=torch.bool, device=self.torch_device))
 
     def step(self) -> None:
@@ -262,7 +269,10 @@ class BatchedSim:
     def forward(self) -> None:
         """Recompute derived quantities (kinematics, sensors) for the current state."""
         with wp.ScopedDevice(self.wp_device):
-            mjw.forward(self.m, self.d)
+            if self._fwd_graph is not None:
+                wp.capture_launch(self._fwd_graph)
+            else:
+                mjw.forward(self.m, self.d)
 
     # ----------------------------------------------------------------------------- resets
     def reset(self, mask: torch.Tensor, qpos: torch.Tensor | None = None,
@@ -278,7 +288,10 @@ class BatchedSim:
                              f"{tuple(mask.shape)} {mask.dtype}")
         self._reset_mask.copy_(mask)
         with wp.ScopedDevice(self.wp_device):
-            mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
+            if self._reset_graph is not None:
+                wp.capture_launch(self._reset_graph)
+            else:
+                mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
         m = mask.unsqueeze(-1)
         self.qpos.copy_(torch.where(m, self.home_qpos if qpos is None else qpos, self.qpos))
         self.qvel.copy_(torch.where(m, self.home_qvel if qvel is None else qvel, self.qvel))

@@ -18,7 +18,7 @@ from badminton_rl.sim.simulator import BatchedSim, SimConfig
 def stance(nworld: int = 4, seconds: float = 2.0) -> dict:
     sim = BatchedSim(SimConfig(nworld=nworld, device="cpu"))
     h0 = sim.qpos[:, 2].clone()
-    steps = int(round(seconds / sim.cfg.control_dt))
+    steps = round(seconds / sim.cfg.control_dt)
     t0 = time.perf_counter()
     worst = torch.zeros(nworld)
     for k in range(steps):

@@ -9,17 +9,17 @@ from __future__ import annotations
 import torch
 
 __all__ = [
-    "quat_mul",
-    "quat_conj",
+    "angle_between",
+    "matrix_to_quat",
     "quat_apply",
     "quat_apply_inverse",
     "quat_axis",
-    "quat_to_matrix",
-    "matrix_to_quat",
-    "quat_from_z_axis",
-    "yaw_from_quat",
+    "quat_conj",
     "quat_from_yaw",
-    "angle_between",
+    "quat_from_z_axis",
+    "quat_mul",
+    "quat_to_matrix",
+    "yaw_from_quat",
 ]
 
 

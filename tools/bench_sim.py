@@ -16,10 +16,10 @@ import platform
 import time
 from pathlib import Path
 
+import mujoco_warp as mjw
 import torch
 import warp as wp
 
-import mujoco_warp as mjw
 from badminton_rl.sim.simulator import BatchedSim, SimConfig
 
 

@@ -20,10 +20,9 @@ import json
 import time
 from pathlib import Path
 
+import mujoco_warp as mjw
 import torch
 import warp as wp
-
-import mujoco_warp as mjw
 
 
 def _sync(env) -> None:

@@ -24,8 +24,8 @@ from tensordict import TensorDict
 
 from badminton_rl.envs.config import EnvConfig
 from badminton_rl.envs.datasets import load_or_generate
-from badminton_rl.envs.stage import build_stage
 from badminton_rl.envs.hitlog import HitLog
+from badminton_rl.envs.stage import build_stage
 from badminton_rl.math3d import quat_from_yaw
 from badminton_rl.mdp import observations as obs_mod
 from badminton_rl.mdp.randomization import DomainRandomizer
@@ -74,7 +74,7 @@ class BadmintonEnv(VecEnv):
         self.joint_vel_prev = torch.zeros_like(self.actions)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         max_flight = int(self.schedule.flight_steps.max().item())
-        delay = int(round(cfg.schedule.start_delay_s[1] / self.dt))
+        delay = round(cfg.schedule.start_delay_s[1] / self.dt)
         self.max_episode_length = (delay + cfg.schedule.num_targets * max_flight
                                    + self.schedule.recovery_steps)
         self.iteration = 0
@@ -145,7 +145,7 @@ class BadmintonEnv(VecEnv):
 
     def _spawn_qpos(self) -> torch.Tensor:
         c, n, dev, g = self.cfg.init, self.num_envs, self.device, self.gen
-        u = lambda lo_hi, *shape: (torch.rand(*shape, device=dev, generator=g)  # noqa: E731
+        u = lambda lo_hi, *shape: (torch.rand(*shape, device=dev, generator=g)
                                    * (lo_hi[1] - lo_hi[0]) + lo_hi[0])
         qpos = self.sim.home_qpos.expand(n, -1).clone()
         qpos[:, 0] = u(c.pos_x, n)

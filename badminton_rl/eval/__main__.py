@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 import torch
+
 from badminton_rl.train import compose_config
 
 

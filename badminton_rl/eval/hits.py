@@ -40,7 +40,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
     t0 = time.perf_counter()
     while hits < n_targets and steps < max_steps:
         actions = policy(obs["policy"].to(dev))
-        obs, _, dones, extras = env.step(actions)
+        obs, _, dones, _ = env.step(actions)
         steps += 1
         last = env.hitlog.last
         m = last["mask"]
@@ -59,7 +59,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         if progress and steps % 250 == 0:
             print(f"  [eval] step {steps}: {hits}/{n_targets} instants, {episodes} episodes, "
                   f"{falls} falls", flush=True)
-    cat = lambda xs: torch.cat(xs)[:n_targets].cpu() if xs else torch.zeros(0)  # noqa: E731
+    cat = lambda xs: torch.cat(xs)[:n_targets].cpu() if xs else torch.zeros(0)
     pe, oe, sp, sn = cat(pos), cat(ori), cat(speed), cat(speed_n)
     ok = (pe < 0.10) & (oe < 0.2)
     n = int(pe.numel())

@@ -144,8 +144,8 @@ def actor_layout(cfg: ObsConfig) -> list[tuple[str, int]]:
         lay.append((f"short_history[{cfg.short_history}x{'+'.join(HISTORY_TERMS)}]",
                     cfg.short_history * frame))
     if cfg.long_history:
-        lay.append((f"long_history[{cfg.long_history}x{'+'.join(HISTORY_TERMS)},"
-                    f"stride={cfg.long_stride}]", cfg.long_history * frame))
+        name = f"long_history[{cfg.long_history}x{'+'.join(HISTORY_TERMS)},stride={cfg.long_stride}]"
+        lay.append((name, cfg.long_history * frame))
     return lay
 
 

@@ -63,7 +63,7 @@ class DomainRandomizer:
             if name in sim.cfg.randomize_fields:
                 view = sim.model_field(name)
                 self.fields[name] = (view, view[0].clone())
-        self.push_steps = max(1, int(round(cfg.push_interval_s / sim.cfg.control_dt)))
+        self.push_steps = max(1, round(cfg.push_interval_s / sim.cfg.control_dt))
 
     def sample(self, mask: torch.Tensor, generator: torch.Generator | None = None) -> None:
         """New parameters for the masked worlds (nominal ones when randomisation is off)."""

@@ -60,7 +60,7 @@ class RobotView:
         hold = home.clone()
         for j, v in cfg.hold_pose.items():
             hold[names.index(j)] = v
-        idx = lambda ns: torch.tensor([names.index(n) for n in ns], device=dev)  # noqa: E731
+        idx = lambda ns: torch.tensor([names.index(n) for n in ns], device=dev)
         left = [n for n in names if n.startswith("left_")]
         self.info = RobotInfo(
             joint_names=names,

@@ -105,10 +105,10 @@ class MdpState:
         return self.robot.base_pos_w.shape[0]
 
     @staticmethod
-    def zeros(num_envs: int, info: RobotInfo | None = None, device: str = "cpu") -> "MdpState":
+    def zeros(num_envs: int, info: RobotInfo | None = None, device: str = "cpu") -> MdpState:
         """A neutral state (robot upright at nominal height, everything else zero) for tests."""
         n, j, f = num_envs, NUM_JOINTS, NUM_FEET
-        z = lambda *s: torch.zeros(*s, device=device)  # noqa: E731
+        z = lambda *s: torch.zeros(*s, device=device)
         info = info or default_robot_info(device)
         quat = z(n, 4)
         quat[:, 0] = 1.0

@@ -59,7 +59,7 @@ class TargetSchedule:
         self.launch_step = torch.zeros(num_envs, K, dtype=torch.long, device=device)
         self.active = torch.zeros(num_envs, dtype=torch.long, device=device)
         self.end_step = torch.zeros(num_envs, dtype=torch.long, device=device)
-        self.recovery_steps = int(round(cfg.recovery_s / dt))
+        self.recovery_steps = round(cfg.recovery_s / dt)
         self._arange = torch.arange(num_envs, device=device)
 
     # ------------------------------------------------------------------ sampling

@@ -12,7 +12,7 @@ class FeetTimers:
     """Air/contact phase timers of the feet, ``(N, F)`` tensors in seconds."""
 
     def __init__(self, num_envs: int, num_feet: int, dt: float, device: torch.device | str):
-        z = lambda: torch.zeros(num_envs, num_feet, device=device)  # noqa: E731
+        z = lambda: torch.zeros(num_envs, num_feet, device=device)
         self.dt = dt
         self.air_time, self.contact_time = z(), z()
         self.last_air_time, self.last_contact_time = z(), z()

@@ -39,7 +39,7 @@ class BadmintonRunner(OnPolicyRunner):
 
     def obs_sizes(self) -> dict[str, int]:
         obs = self.env.get_observations()
-        return {k: int(obs[k].shape[-1]) for k in obs.keys()}
+        return {k: int(obs[k].shape[-1]) for k in obs.keys()}  # noqa: SIM118 (TensorDict)
 
     # ------------------------------------------------------------------ checkpoints
     def save(self, path: str, infos: dict | None = None) -> None:

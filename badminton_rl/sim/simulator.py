@@ -29,14 +29,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
+import mujoco_warp as mjw
 import torch
 import warp as wp
 
-import mujoco_warp as mjw
-
 from badminton_rl.cfgutil import ConfigError
 
-__all__ = ["SimConfig", "BatchedSim", "load_mj_model", "RANDOMIZABLE_FIELDS"]
+__all__ = ["RANDOMIZABLE_FIELDS", "BatchedSim", "SimConfig", "load_mj_model"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENE = "robots/humanoid21/scene.xml"

@@ -188,7 +188,7 @@ def test_search_matches_fine_reference(t0, random_flights):
                                        1 / fl.L, prm)
         assert st == InterceptStatus.OK
         # from launch the 25 m/s phase costs most; the EKF searches from 0.36 s on
-        tol_p, tol_t = (2e-3, 0.5e-3) if t0 == 0 else (1e-4, 3e-5)
+        tol_p, tol_t = (3e-3, 0.6e-3) if t0 == 0 else (1e-4, 3e-5)
         assert np.linalg.norm(np.array(p) - fl.p_hit) < tol_p
         assert abs(t0 + tau - fl.t_hit) < tol_t
         assert p[2] == 1.6

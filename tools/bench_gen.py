@@ -57,6 +57,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", action="store_true", help="also time plain 10 ms RK4 (slow)")
+    ap.add_argument("--baseline-threads", type=int, default=None,
+                    help="torch threads for the baseline (default: torch's own)")
     ap.add_argument("--json", default=None, help="write the results to this file")
     a = ap.parse_args()
 
@@ -77,6 +79,8 @@ def main() -> None:
         results["runs"][f"workers={w}"] = times
         print(f"workers {w}: best {min(times):.2f} s, median {sorted(times)[len(times) // 2]:.2f} s")
     if a.baseline:
+        if a.baseline_threads is not None:
+            torch.set_num_threads(a.baseline_threads)
         before = load()
         t0 = time.perf_counter()
         kept = baseline(a.count, a.seed)

@@ -1,0 +1,72 @@
+"""The deploy loop: same observation as the env, end-to-end replay against the simulator."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from badminton_rl.deploy.loop import DeployLoop
+from badminton_rl.deploy.sim import MocapConfig, MocapShuttle, SimRobot
+
+
+@pytest.fixture(scope="module")
+def env(make_env):
+    return make_env(1, ("stage=s2",))
+
+
+def test_deploy_observation_equals_env(env):
+    meta = env.deploy_metadata()
+    reader = SimRobot.of_env(env)
+    loop = DeployLoop(lambda o: torch.zeros(1, 21), meta, robot=reader, shuttle=None)
+    g = torch.Generator().manual_seed(3)
+    obs = env.get_observations()
+    for k in range(12):
+        st = env.step_state if k else env._state
+        target = (st.target.pos_w[0].numpy(), st.target.quat_w[0].numpy(),
+                  float(st.target.time_to_hit[0]))
+        loop.actions = env.actions.clone()
+        mine = loop.observe(loop.state(reader.read(), target))
+        assert torch.allclose(mine, obs["policy"], atol=1e-5), f"step {k}"
+        obs, _, dones, _ = env.step(0.1 * torch.randn(1, 21, generator=g))
+        assert not dones.any()
+
+
+def test_replay_end_to_end(env, tmp_path):
+    from badminton_rl.rl.export import export
+    from badminton_rl.rl.runner import BadmintonRunner
+    from badminton_rl.train import agent_cfg, compose_config
+
+    cfg = compose_config(["stage=s2", "num_envs=1", "device=cpu"])
+    runner = BadmintonRunner(env, agent_cfg(cfg), log_dir=None, device="cpu")
+    runner.run_config = {"agent": agent_cfg(cfg)}
+    runner.save(str(tmp_path / "random.pt"))
+    export(tmp_path / "random.pt", tmp_path / "policy")
+    policy = torch.jit.load(str(tmp_path / "policy" / "policy.pt"))
+    meta = json.loads((tmp_path / "policy" / "metadata.json").read_text())
+
+    robot = SimRobot()
+    shuttle = MocapShuttle([6.5, -0.3, 1.0], [-18.0, -0.5, 13.0], t_launch=0.1,
+                           cfg=MocapConfig(rate_hz=120, latency_s=0.008, drop_prob=0.1))
+    loop = DeployLoop(policy, meta, robot=robot, shuttle=shuttle)
+    valid = []
+    for _ in range(50):
+        targets = loop.step()
+        lo, hi = np.array(meta["joint_pos_limits"]).T
+        assert np.all(targets >= lo - 1e-6) and np.all(targets <= hi + 1e-6)
+        valid.append(loop.target is not None)
+    assert loop.ekf.active and any(valid)
+    pos, quat, t_hit = loop.target
+    assert np.isclose(np.linalg.norm(quat), 1.0, atol=1e-5)
+    assert 1.5 <= pos[2] <= 1.6 + 1e-6 and t_hit > 0.5
+    assert loop.ekf.stats["dropped_frames"] > 0
+    assert len(loop.timings) == 50
+
+
+def test_deploy_refuses_bad_metadata(env):
+    meta = env.deploy_metadata()
+    meta["actor_layout"] = meta["actor_layout"][:-1]
+    with pytest.raises(ValueError, match="layout mismatch"):
+        DeployLoop(lambda o: o, meta, robot=SimRobot.of_env(env), shuttle=None)

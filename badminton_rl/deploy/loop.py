@@ -89,6 +89,11 @@ class DeployLoop:
         self.target: tuple[np.ndarray, np.ndarray, float] | None = None  # pos, quat, t_hit
         self._first = True
         self.timings: list[float] = []
+        idle = self.cfg.idle
+        self._idle_quat = quat_from_z_axis(
+            torch.tensor([idle.normal_w], dtype=torch.float32))[0].numpy()
+        self._state = MdpState.zeros(1, self.info)  # reused: only actor fields are rewritten
+        self._down = torch.tensor([[0.0, 0.0, -1.0]])
 
     # ------------------------------------------------------------------ target
     def _target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -102,20 +107,19 @@ class DeployLoop:
             pos, quat, t_hit = self.target
             return pos, quat, t_hit - t
         idle = self.cfg.idle
-        q = quat_from_z_axis(torch.tensor([idle.normal_w], dtype=torch.float32))[0].numpy()
-        return np.asarray(idle.pos_w, dtype=np.float32), q, idle.time_to_hit
+        return np.asarray(idle.pos_w, dtype=np.float32), self._idle_quat, idle.time_to_hit
 
     # ------------------------------------------------------------------ observation
     def state(self, r: RobotReading, target: tuple[np.ndarray, np.ndarray, float]) -> MdpState:
         """An :class:`MdpState` holding what the actor observes (the rest stays zero)."""
-        s = MdpState.zeros(1, self.info)
+        s = self._state
         f = lambda x: torch.as_tensor(np.asarray(x, dtype=np.float32)).unsqueeze(0)  # noqa: E731
         quat = f(r.base_quat_w)
         s.robot.base_pos_w, s.robot.base_quat_w = f(r.base_pos_w), quat
         s.robot.base_lin_vel_w = f(r.base_lin_vel_w)
         s.robot.base_lin_vel_b = quat_apply_inverse(quat, s.robot.base_lin_vel_w)
         s.robot.base_ang_vel_b = f(r.base_ang_vel_b)
-        s.robot.projected_gravity_b = quat_apply_inverse(quat, torch.tensor([[0.0, 0.0, -1.0]]))
+        s.robot.projected_gravity_b = quat_apply_inverse(quat, self._down)
         s.robot.base_yaw = yaw_from_quat(quat)
         s.robot.joint_pos, s.robot.joint_vel = f(r.joint_pos), f(r.joint_vel)
         s.robot.actions = self.actions

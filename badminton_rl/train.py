@@ -11,6 +11,7 @@ import os
 import time
 
 import hydra
+import torch
 from omegaconf import DictConfig, OmegaConf
 
 from badminton_rl.cfgutil import to_plain
@@ -34,7 +35,7 @@ def agent_cfg(cfg: DictConfig) -> dict:
     return agent
 
 
-def run(cfg: DictConfig, log_dir: str) -> dict:
+def run(cfg: DictConfig, log_dir: str | None) -> dict:
     """Build env + runner from a composed config, train, return a summary."""
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
@@ -42,6 +43,15 @@ def run(cfg: DictConfig, log_dir: str) -> dict:
 
     env_cfg = env_config_from_hydra(cfg)
     env_cfg.log_interval = int(cfg.agent.num_steps_per_env)
+    rank, world = int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
+    if world > 1:
+        # one process per GPU, each with its own worlds; different seeds per rank
+        env_cfg.seed += 1000 * rank
+        if env_cfg.device.startswith("cuda"):
+            env_cfg.device = env_cfg.sim.device = f"cuda:{int(os.getenv('LOCAL_RANK', '0'))}"
+        if rank != 0:
+            log_dir = None  # logs and checkpoints on rank 0 only
+    torch.manual_seed(env_cfg.seed)
     env = BadmintonEnv(env_cfg)
     runner = BadmintonRunner(env, agent_cfg(cfg), log_dir=log_dir, device=str(env.device))
     runner.run_config = to_plain(cfg)
@@ -56,8 +66,8 @@ def run(cfg: DictConfig, log_dir: str) -> dict:
     t0 = time.time()
     n = runner.learn(int(cfg.max_iterations), max_minutes=cfg.max_minutes)
     summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,
-               "wall_s": time.time() - t0, "log_dir": log_dir,
-               "checkpoint": os.path.join(log_dir, "model_last.pt")}
+               "wall_s": time.time() - t0, "log_dir": log_dir, "rank": rank,
+               "checkpoint": os.path.join(log_dir, "model_last.pt") if log_dir else None}
     print(f"[badminton_rl] done: {summary}", flush=True)
     return summary
 
@@ -65,7 +75,8 @@ def run(cfg: DictConfig, log_dir: str) -> dict:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="train")
 def main(cfg: DictConfig) -> None:
     log_dir = hydra.core.hydra_config.HydraConfig.get().runtime.output_dir
-    OmegaConf.save(cfg, os.path.join(log_dir, "resolved_config.yaml"), resolve=True)
+    if int(os.getenv("RANK", "0")) == 0:
+        OmegaConf.save(cfg, os.path.join(log_dir, "resolved_config.yaml"), resolve=True)
     run(cfg, log_dir)
 
 

@@ -83,6 +83,27 @@ def test_grazing_apex_inside_one_step_is_found():
     assert (s[6].double() - t_ref[idx]).abs().max() < 1e-3
 
 
+def test_refine_finds_an_apex_inside_one_step():
+    """Both ends of a 50 ms step below z* = 1.5 m, the apex between them above (or not)."""
+    zh = 1.5
+    s0 = torch.zeros(7, 2, dtype=F64)
+    s0[0], s0[2], s0[3] = 1.0, zh - 0.0005, -2.0
+    s0[5] = torch.tensor([0.13, 0.05], dtype=F64)  # apex ~0.36 mm above z*, ~0.37 mm below
+    nil = torch.full((2,), -1.0 / 3.4, dtype=F64)
+    rk = D._RK4(2, "cpu", F64)
+    s1 = torch.empty_like(s0)
+    h = rk.step(s0, s1, nil, 0.05).clone()
+    assert (s1[2] < zh).all() and (s1[5] < 0).all()
+    ev = torch.cat((s0, h[None], s1[2:3], s1[5:6], nil[None], torch.full((1, 2), zh, dtype=F64)))
+    valid, s = D._refine(ev, rk)
+    assert valid.tolist() == [True, False]
+    t_ref, p_ref, _ = _reference_crossings(s0[:3, :1].T, s0[3:6, :1].T, torch.full((1,), 3.4),
+                                           torch.full((1,), zh), dt=1e-5, t_max=0.05)
+    assert abs(s[2, 0].item() - zh) < 1e-9 and s[5, 0] < 0
+    assert abs(s[6, 0].item() - t_ref[0].item()) < 1e-6
+    assert (s[0:3, 0] - p_ref[0]).norm() < 1e-6
+
+
 def test_generator_is_deterministic():
     kw = {"n_raw": 40_000, "alpha_range": (0.8, 1.2), "progress": False}
     a = generate(seed=5, **kw)

@@ -41,6 +41,27 @@ class BadmintonRunner(OnPolicyRunner):
         obs = self.env.get_observations()
         return {k: int(obs[k].shape[-1]) for k in obs.keys()}  # noqa: SIM118 (TensorDict)
 
+    # ------------------------------------------------------------------ distributed
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's multi-GPU set-up, plus the same path on CPU with the gloo backend.
+
+        ``torchrun --nproc_per_node=N -m badminton_rl.train ...``: one process per GPU
+        (``device`` must be ``cuda:<LOCAL_RANK>``, which the trainer sets), NCCL; with
+        ``device=cpu`` the processes use gloo, so the code path is testable without GPUs.
+        """
+        world = int(os.getenv("WORLD_SIZE", "1"))
+        if world <= 1 or str(self.device).startswith("cuda"):
+            super()._configure_multi_gpu()
+            return
+        self.gpu_world_size, self.is_distributed = world, True
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank,
+                                 "local_rank": self.gpu_local_rank, "world_size": world}
+        if not torch.distributed.is_initialized():
+            torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank,
+                                                 world_size=world)
+
     # ------------------------------------------------------------------ checkpoints
     def save(self, path: str, infos: dict | None = None) -> None:
         if getattr(self, "gpu_global_rank", 0) != 0:
@@ -108,6 +129,11 @@ class BadmintonRunner(OnPolicyRunner):
                 start = time.time()
                 self.alg.compute_returns(obs)
             loss_dict = self.alg.update()
+            if os.getenv("BADMINTON_RL_DUMP_WEIGHTS"):  # test hook: per-rank weights per update
+                d = os.environ["BADMINTON_RL_DUMP_WEIGHTS"]
+                os.makedirs(d, exist_ok=True)
+                torch.save(self.alg.get_policy().state_dict(),
+                           os.path.join(d, f"rank{self.gpu_global_rank}_it{it + 1}.pt"))
             learn_time = time.time() - start
             self.current_learning_iteration = it + 1
             self.train_seconds += collect_time + learn_time

@@ -16,45 +16,21 @@ import platform
 import time
 from pathlib import Path
 
-import mujoco_warp as mjw
 import torch
 import warp as wp
 
 from badminton_rl.sim.simulator import BatchedSim, SimConfig
 
 
-def _sync(sim: BatchedSim) -> None:
-    wp.synchronize_device(sim.wp_device)
-
-
-def bench_raw(sim: BatchedSim, steps: int) -> float:
-    """Raw physics steps per second (all worlds)."""
-    with wp.ScopedDevice(sim.wp_device):
-        graph = None
-        if sim.is_cuda:
-            with wp.ScopedCapture(device=sim.wp_device) as cap:
-                mjw.step(sim.m, sim.d)
-            graph = cap.graph
-        run = (lambda: wp.capture_launch(graph)) if graph else (lambda: mjw.step(sim.m, sim.d))
-        for _ in range(3):
-            run()
-        _sync(sim)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            run()
-        _sync(sim)
-        return steps * sim.nworld / (time.perf_counter() - t0)
-
-
 def bench_layer(sim: BatchedSim, control_steps: int) -> float:
     """Control steps per second (all worlds) of the layer's decimated step."""
     for _ in range(3):
         sim.step()
-    _sync(sim)
+    sim.synchronize()
     t0 = time.perf_counter()
     for _ in range(control_steps):
         sim.step()
-    _sync(sim)
+    sim.synchronize()
     return control_steps * sim.nworld / (time.perf_counter() - t0)
 
 
@@ -75,7 +51,7 @@ def main() -> None:
     setup_s = time.perf_counter() - t0
     dec = cfg.decimation
     layer_ctrl = bench_layer(sim, a.control_steps)
-    raw_phys = bench_raw(sim, a.control_steps * dec)
+    raw_phys = sim.raw_steps_per_s(a.control_steps * dec)
     layer_phys = layer_ctrl * dec
     res = {
         "nworld": a.nworld, "device": a.device,

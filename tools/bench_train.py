@@ -20,7 +20,6 @@ import json
 import time
 from pathlib import Path
 
-import mujoco_warp as mjw
 import torch
 import warp as wp
 
@@ -32,23 +31,9 @@ def _sync(env) -> None:
 
 
 def raw_physics(env, steps: int) -> float:
-    sim = env.sim
-    with wp.ScopedDevice(sim.wp_device):
-        graph = None
-        if sim.is_cuda:
-            with wp.ScopedCapture(device=sim.wp_device) as cap:
-                mjw.step(sim.m, sim.d)
-            graph = cap.graph
-        run = (lambda: wp.capture_launch(graph)) if graph else (lambda: mjw.step(sim.m, sim.d))
-        for _ in range(3):
-            run()
-        _sync(env)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            run()
-        _sync(env)
-    sim.reset(torch.ones(sim.nworld, dtype=torch.bool, device=sim.torch_device))
-    return steps * sim.nworld / (time.perf_counter() - t0)
+    raw = env.sim.raw_steps_per_s(steps)
+    env.sim.reset(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
+    return raw
 
 
 @torch.inference_mode()

@@ -64,7 +64,8 @@ STEP_FRACTION = 0.1  # RK4 step as a fraction of the local time scale; 0.1 keeps
 T_MAX = 10.0  # s, flights still airborne above z* after this are dropped
 _CPU_CHUNK = 1 << 17
 _COMPACT_FRACTION = 0.2  # drop finished flights from the working set when they exceed this share
-_NEWTON_ITERS = 3
+_NEWTON_MAX_ITERS = 30  # safeguarded Newton; 2-3 iterations for all but grazing crossings
+_Z_TOL = 1e-6  # m, |z - z*| at the refined crossing (float32 resolves ~1e-7 m at 1.5 m)
 _SAMPLE_GROUP = 8  # 50 Hz samples buffered per write (cache-friendlier (n, T, 3) writes)
 _TENSOR_FIELDS = ("hit_pos", "hit_time", "hit_quat", "hit_vel", "launch_pos", "launch_vel",
                   "L", "flight_pos", "flight_len")
@@ -300,12 +301,23 @@ def _refine(ev: torch.Tensor, rk: _RK4) -> tuple[torch.Tensor, torch.Tensor]:
         lo = torch.where(apex, r * h, lo)
         z_lo = torch.where(apex, z_top, z_lo)
     valid = z_lo >= zh
+    # Newton on g(dt) = z(RK4(s0, dt)) - z*, g' = v_z, kept inside the bracket [lo, hi] where
+    # g changes sign (bisection when a Newton step leaves it: flat, grazing crossings)
+    hi = h.clone()
     dt = lo + (h - lo) * ((z_lo - zh) / (z_lo - z1).clamp_min(1e-12)).clamp(0, 1)
     s1 = torch.empty_like(s0)
-    for _ in range(_NEWTON_ITERS):
+    for _ in range(_NEWTON_MAX_ITERS):
         rk.step(s0, s1, nil, dt)
-        dt = torch.minimum(torch.maximum(dt - (s1[2] - zh) / s1[5].clamp(max=-1e-3), lo), h)
-    rk.step(s0, s1, nil, dt)
+        g = s1[2] - zh
+        done = (g.abs() <= _Z_TOL) | ~valid
+        if bool(done.all()):
+            break
+        lo, hi = torch.where(g > 0, dt, lo), torch.where(g > 0, hi, dt)
+        newton = dt - g / s1[5].clamp(max=-1e-9)
+        inside = (newton > lo) & (newton < hi)
+        dt = torch.where(done, dt, torch.where(inside, newton, 0.5 * (lo + hi)))
+    else:
+        rk.step(s0, s1, nil, dt)
     return valid, s1
 
 
@@ -328,6 +340,10 @@ def _intercept_chunk(p0, v0, length, z_hit, box, min_time) -> tuple[torch.Tensor
         ev = below & ~dead & (s1[6] >= min_time)
         if ev.any():  # the step that ends below z* holds the crossing: keep its start state
             k = ev.nonzero().squeeze(1)
+            # x and y at the crossing lie between their values at the step's ends
+            x0, x1, y0, y1 = s0[0, k], s1[0, k], s0[1, k], s1[1, k]
+            k = k[(torch.maximum(x0, x1) >= xlo) & (torch.minimum(x0, x1) <= xhi)
+                  & (torch.maximum(y0, y1) >= ylo) & (torch.minimum(y0, y1) <= yhi)]
             events.append((gid[:m][k], torch.cat((s0[:, k], h[k][None], s1[2:3, k],
                                                   s1[5:6, k], par[:, :m][:, k]))))
         # x and y are monotonic: a flight beyond the box and moving away cannot come back

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -264,6 +265,30 @@ class BatchedSim:
         """One raw physics step (no graph); for benchmarks and tests."""
         with wp.ScopedDevice(self.wp_device):
             mjw.step(self.m, self.d)
+
+    def synchronize(self) -> None:
+        """Wait for the device (for timing)."""
+        wp.synchronize_device(self.wp_device)
+
+    def raw_steps_per_s(self, steps: int) -> float:
+        """Benchmark: raw ``mujoco_warp.step`` physics steps/s over all worlds (a one-step CUDA
+        graph on CUDA, as mujoco_warp's testspeed does). The state moves on; reset after."""
+        with wp.ScopedDevice(self.wp_device):
+            graph = None
+            if self.is_cuda:
+                with wp.ScopedCapture(device=self.wp_device) as cap:
+                    mjw.step(self.m, self.d)
+                graph = cap.graph
+            run = (lambda: wp.capture_launch(graph)) if graph else (
+                lambda: mjw.step(self.m, self.d))
+            for _ in range(3):
+                run()
+            self.synchronize()
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                run()
+            self.synchronize()
+            return steps * self.nworld / (time.perf_counter() - t0)
 
     def forward(self) -> None:
         """Recompute derived quantities (kinematics, sensors) for the current state."""

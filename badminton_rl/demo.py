@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import torch
 
-from badminton_rl.sim.simulator import BatchedSim, SimConfig
+from badminton_rl.sim.simulator import REPO_ROOT, BatchedSim, SimConfig
+
+SHIPPED = REPO_ROOT / "policies" / "target_known" / "policy.pt"
 
 
 def stance(nworld: int = 4, seconds: float = 2.0) -> dict:
@@ -36,13 +39,30 @@ def stance(nworld: int = 4, seconds: float = 2.0) -> dict:
     return res
 
 
+def hitting(policy: Path, worlds: int, targets: int) -> dict:
+    """A short hitting session with a shipped policy (held-out targets, S3 conditions)."""
+    from badminton_rl.eval.__main__ import main as eval_main
+
+    print(f"[demo] {worlds} worlds on Warp's CPU device, policy {policy}, {targets} targets "
+          "(first run compiles kernels and generates the held-out targets: ~1-2 min)")
+    return eval_main(["--policy", str(policy), "--targets", str(targets), "--device", "cpu",
+                      "--num-envs", str(worlds), "--out", "outputs/demo_eval.json"])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--worlds", type=int, default=4)
     ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--targets", type=int, default=8)
+    ap.add_argument("--policy", default=str(SHIPPED))
+    ap.add_argument("--stance", action="store_true", help="the stance demo even with a policy")
     a = ap.parse_args()
-    print(f"[demo] {a.worlds} worlds on Warp's CPU device holding the home stance for "
-          f"{a.seconds} s under the 500 Hz PD loop (first run compiles kernels: ~1 min)")
+    if Path(a.policy).is_file() and not a.stance:
+        hitting(Path(a.policy), a.worlds, a.targets)
+        return
+    print(f"[demo] no shipped policy at {a.policy}: {a.worlds} worlds on Warp's CPU device "
+          f"holding the home stance for {a.seconds} s under the 500 Hz PD loop "
+          "(first run compiles kernels: ~1 min)")
     stance(a.worlds, a.seconds)
 
 

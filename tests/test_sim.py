@@ -105,3 +105,13 @@ def test_broken_mjcf_fails_clearly(tmp_path):
 def test_missing_keyframe_fails_clearly():
     with pytest.raises(ValueError, match="keyframe"):
         BatchedSim(SimConfig(scene=TWO_LINK, nworld=1, keyframe="ready"))
+
+
+def test_robot_stands_2s_on_warp_cpu():
+    """Issue 2 acceptance: PD targets at `home`, 2 s of simulated time, base height within 5 cm."""
+    from badminton_rl.demo import stance
+
+    res = stance(nworld=2, seconds=2.0)
+    assert res["max_height_drift_m"] < 0.05
+    assert res["invalid_worlds"] == 0
+    assert abs(res["base_height_start_m"] - 0.68) < 0.02

@@ -306,18 +306,18 @@ def _refine(ev: torch.Tensor, rk: _RK4) -> tuple[torch.Tensor, torch.Tensor]:
     hi = h.clone()
     dt = lo + (h - lo) * ((z_lo - zh) / (z_lo - z1).clamp_min(1e-12)).clamp(0, 1)
     s1 = torch.empty_like(s0)
+    frozen = ~valid  # per flight, so that no flight's result depends on the others in the batch
     for _ in range(_NEWTON_MAX_ITERS):
         rk.step(s0, s1, nil, dt)
         g = s1[2] - zh
-        done = (g.abs() <= _Z_TOL) | ~valid
-        if bool(done.all()):
-            break
         lo, hi = torch.where(g > 0, dt, lo), torch.where(g > 0, hi, dt)
         newton = dt - g / s1[5].clamp(max=-1e-9)
         inside = (newton > lo) & (newton < hi)
-        dt = torch.where(done, dt, torch.where(inside, newton, 0.5 * (lo + hi)))
-    else:
-        rk.step(s0, s1, nil, dt)
+        dt = torch.where(frozen, dt, torch.where(inside, newton, 0.5 * (lo + hi)))
+        frozen |= g.abs() <= _Z_TOL  # converged: it has just taken one more Newton step
+        if bool(frozen.all()):
+            break
+    rk.step(s0, s1, nil, dt)
     return valid, s1
 
 

@@ -42,20 +42,25 @@ def _reference_crossings(p0, v0, L, z_hit, dt=1e-3, t_max=4.0):
 
 def test_fast_interception_matches_fine_reference():
     n = 3000
-    p0, v0, L, z_hit = D._sample_launch(n, 7, D.PAPER_RANGES, 3.4, (0.8, 1.2), D.PAPER_BAND, "cpu",
-                                        "uniform")
+    p0, v0, L, z_hit = D._sample_launch(n, 7, D.PAPER_RANGES, 3.4, (0.8, 1.2), D.PAPER_BAND, "cpu")
     t_ref, p_ref, v_ref = _reference_crossings(p0, v0, L, z_hit)
-    # every crossing (huge box, no time limit): position and time accuracy
+    # every crossing (huge box, no time limit)
     big = {"x": (-100.0, 100.0), "y": (-100.0, 100.0)}
     idx, s = D._intercept_chunk(p0, v0, L, z_hit, big, 0.0)
     assert torch.equal(idx, (~t_ref.isnan()).nonzero().squeeze(1)) and len(idx) > 0.9 * n
     pos_err = (s[0:3].T.double() - p_ref[idx]).norm(dim=-1)
     time_err = (s[6].double() - t_ref[idx]).abs()
     vel_err = (s[3:6].T.double() - v_ref[idx]).norm(dim=-1)
-    assert pos_err.max() < 1e-3 and time_err.max() < 1e-3  # the acceptance bounds (1 mm, 1 ms)
-    # flights that can be kept (t >= 0.8 s) descend steeply; the worst errors above are grazing
-    # crossings just after an apex, where any z error is amplified by 1 / |v_z|
-    late = t_ref[idx] >= 0.8
+    vz, t = v_ref[idx, 2].abs(), t_ref[idx]
+    # along the flight the error is tiny everywhere; near an apex (|v_z| small) a height error
+    # becomes a large time error, so the acceptance bounds (1 mm, 1 ms) are for steep crossings
+    assert (time_err * vz).max() < 1e-4
+    steep = vz >= 1.0
+    assert pos_err[steep].max() < 1e-3 and time_err[steep].max() < 1e-3
+    assert pos_err[steep].max() < 2e-4 and time_err[steep].max() < 5e-5
+    # grazing crossings come just after the apex, far too early to be kept
+    assert t[~steep].max() < 0.8
+    late = t >= 0.8
     assert pos_err[late].max() < 1e-4 and time_err[late].max() < 2e-5
     assert vel_err[late].max() < 2e-4
     # the paper's box and time limit select the same flights as the reference
@@ -64,10 +69,23 @@ def test_fast_interception_matches_fine_reference():
                 & (p_ref[:, 1] >= box["y"][0]) & (p_ref[:, 1] <= box["y"][1]) & (t_ref >= 0.8))
     idx_box, s_box = D._intercept_chunk(p0, v0, L, z_hit, box, 0.8)
     assert torch.equal(idx_box, keep_ref.nonzero().squeeze(1))
-    ds = generate(n, seed=7, alpha_range=(0.8, 1.2), hit_height="uniform", progress=False,
-                  chunk_size=1000)
+    ds = generate(n, seed=7, alpha_range=(0.8, 1.2), progress=False, chunk_size=1000)
     assert torch.equal(ds.launch_pos, p0[idx_box]) and torch.equal(ds.L, L[idx_box])
     assert torch.equal(ds.hit_time, s_box[6]) and torch.equal(ds.hit_pos, s_box[0:3].T)
+
+
+def test_uniform_heights_match_fine_reference():
+    n = 1500
+    p0, v0, L, z_hit = D._sample_launch(n, 8, D.PAPER_RANGES, 3.4, None, D.PAPER_BAND, "cpu",
+                                        "uniform")
+    assert z_hit.min() >= 1.5 and z_hit.max() <= 1.6 and z_hit.std() > 0.02
+    t_ref, p_ref, _ = _reference_crossings(p0, v0, L, z_hit)
+    idx, s = D._intercept_chunk(p0, v0, L, z_hit, D.PAPER_BOX, 0.8)
+    keep_ref = ((p_ref[:, 0].abs() <= 0.8) & (p_ref[:, 1] >= -1.0) & (p_ref[:, 1] <= 0.2)
+                & (t_ref >= 0.8))
+    assert torch.equal(idx, keep_ref.nonzero().squeeze(1))
+    assert (s[0:3].T.double() - p_ref[idx]).norm(dim=-1).max() < 1e-4
+    assert (s[6].double() - t_ref[idx]).abs().max() < 2e-5
 
 
 def test_grazing_apex_inside_one_step_is_found():
@@ -178,6 +196,13 @@ def test_uniform_hit_height_spreads_targets_over_the_band():
     assert z.min() >= 1.5 - 1e-5 and z.max() <= 1.6 + 1e-5 and 0.02 < z.std() < 0.035
     assert abs(len(uni) / len(entry) - 1) < 0.05  # the rule hardly changes what is kept
     assert uni.meta["hit_height"] == "uniform" and entry.meta["hit_height"] == "entry"
+
+
+def test_nothing_kept_is_a_valid_dataset(tmp_path):
+    ds = generate(5_000, box={"x": (50.0, 60.0)}, progress=False)
+    assert len(ds) == 0 and ds.flight_pos.shape == (0, 1, 3) and ds.meta["kept_count"] == 0
+    ds.save(tmp_path / "empty.pt")
+    assert len(TargetDataset.load(tmp_path / "empty.pt")) == 0
 
 
 def test_alpha_range_scales_length():

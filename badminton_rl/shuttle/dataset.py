@@ -312,9 +312,11 @@ def _refine(ev: torch.Tensor, rk: _RK4) -> tuple[torch.Tensor, torch.Tensor]:
         g = s1[2] - zh
         lo, hi = torch.where(g > 0, dt, lo), torch.where(g > 0, hi, dt)
         newton = dt - g / s1[5].clamp(max=-1e-9)
-        inside = (newton > lo) & (newton < hi)
-        dt = torch.where(frozen, dt, torch.where(inside, newton, 0.5 * (lo + hi)))
-        frozen |= g.abs() <= _Z_TOL  # converged: it has just taken one more Newton step
+        inside = (newton >= lo) & (newton <= hi)
+        converged = g.abs() <= _Z_TOL  # then one more Newton step (never a bisection), and stop
+        step = torch.where(inside, newton, torch.where(converged, dt, 0.5 * (lo + hi)))
+        dt = torch.where(frozen, dt, step)
+        frozen |= converged
         if bool(frozen.all()):
             break
     rk.step(s0, s1, nil, dt)
@@ -435,7 +437,8 @@ def generate(n_raw: int = 2_000_000, seed: int = 0, ranges: dict | None = None,
         min_time: shortest accepted launch-to-interception time (s).
         chunk_size: flights integrated together (cache size on CPU); results do not depend on it.
         workers: CPU threads, each running whole chunks with one torch op-thread (default
-            ``torch.get_num_threads()``; 1 on CUDA). Results do not depend on it.
+            ``torch.get_num_threads()``; 1 on CUDA). Results do not depend on it. On CPU,
+            torch's (process-wide) op-thread count is 1 while this runs, then restored.
     Returns:
         the kept flights, in launch-sample order, on ``device``.
     """

@@ -1,6 +1,7 @@
 """Racket-shuttle impact and the flight after it: where a plane is crossed, where it lands.
 
-Impact (paper, Sec. 5.3 "outgoing shuttle speed"), with ``n`` the unit racket-face normal:
+Impact (the paper's elastic model, from its "outgoing shuttle speed" metric), ``n`` the unit
+racket-face normal:
 
     v_out = v_in - (1 + e) ((v_in - v_racket) . n) n
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import datetime as _dt
 import itertools
 import os
-import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -35,6 +34,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
+from badminton_rl.fileio import torch_save_atomic
 from badminton_rl.math3d import quat_from_z_axis
 from badminton_rl.shuttle.dynamics import DEFAULT_L, GRAVITY
 
@@ -114,23 +114,9 @@ class TargetDataset:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write atomically (temp file in the same folder, then ``os.replace``)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         payload = {"format_version": FORMAT_VERSION, "meta": dict(self.meta),
                    "tensors": {k: v.detach().cpu() for k, v in self.tensors().items()}}
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-        try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal rights
-            with os.fdopen(fd, "wb") as f:
-                torch.save(payload, f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        torch_save_atomic(payload, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike, device: str | torch.device = "cpu") -> TargetDataset:

@@ -149,7 +149,7 @@ def test_bad_shape_fails():
         batch.update(torch.zeros(3), torch.zeros(3, 2))
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+@pytest.mark.gpu
 def test_cuda_matches_cpu():
     seqs = _sequences()
     out = []

@@ -113,19 +113,26 @@ class DeployLoop:
     def state(self, r: RobotReading, target: tuple[np.ndarray, np.ndarray, float]) -> MdpState:
         """An :class:`MdpState` holding what the actor observes (the rest stays zero)."""
         s = self._state
-        f = lambda x: torch.as_tensor(np.asarray(x, dtype=np.float32)).unsqueeze(0)  # noqa: E731
-        quat = f(r.base_quat_w)
-        s.robot.base_pos_w, s.robot.base_quat_w = f(r.base_pos_w), quat
-        s.robot.base_lin_vel_w = f(r.base_lin_vel_w)
-        s.robot.base_lin_vel_b = quat_apply_inverse(quat, s.robot.base_lin_vel_w)
-        s.robot.base_ang_vel_b = f(r.base_ang_vel_b)
-        s.robot.projected_gravity_b = quat_apply_inverse(quat, self._down)
+        # one float32 buffer per step, then views: fewer small torch ops on the 20 ms budget
+        flat = np.concatenate((r.base_pos_w, r.base_quat_w, r.base_lin_vel_w, r.base_ang_vel_b,
+                               r.joint_pos, r.joint_vel, r.racket_pos_w, r.racket_quat_w,
+                               target[0], target[1], (float(target[2]),)))
+        x = torch.from_numpy(flat.astype(np.float32)).unsqueeze(0)
+        nj = len(self.info.joint_names)
+        cut = np.cumsum([0, 3, 4, 3, 3, nj, nj, 3, 4, 3, 4, 1])
+        part = [x[:, cut[i]:cut[i + 1]] for i in range(len(cut) - 1)]
+        quat = part[1]
+        s.robot.base_pos_w, s.robot.base_quat_w, s.robot.base_lin_vel_w = part[0], quat, part[2]
+        vecs = torch.cat((part[2], self._down)).unsqueeze(0)  # (1, 2, 3): velocity, gravity
+        vel_b, grav_b = quat_apply_inverse(quat.unsqueeze(1), vecs).unbind(1)
+        s.robot.base_lin_vel_b, s.robot.projected_gravity_b = vel_b, grav_b
+        s.robot.base_ang_vel_b = part[3]
         s.robot.base_yaw = yaw_from_quat(quat)
-        s.robot.joint_pos, s.robot.joint_vel = f(r.joint_pos), f(r.joint_vel)
+        s.robot.joint_pos, s.robot.joint_vel = part[4], part[5]
         s.robot.actions = self.actions
-        s.racket.pos_w, s.racket.quat_w = f(r.racket_pos_w), f(r.racket_quat_w)
-        s.target.pos_w, s.target.quat_w = f(target[0]), f(target[1])
-        s.target.time_to_hit = torch.tensor([float(target[2])])
+        s.racket.pos_w, s.racket.quat_w = part[6], part[7]
+        s.target.pos_w, s.target.quat_w = part[8], part[9]
+        s.target.time_to_hit = part[10][:, 0]
         return s
 
     def observe(self, s: MdpState) -> torch.Tensor:

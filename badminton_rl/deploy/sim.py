@@ -24,7 +24,7 @@ class SimRobot:
         self.world = world
 
     @classmethod
-    def of_env(cls, env, world: int = 0) -> "SimRobot":
+    def of_env(cls, env, world: int = 0) -> SimRobot:
         """Read (and drive) world ``world`` of a running :class:`BadmintonEnv`."""
         return cls(sim=env.sim, view=env.view, world=world)
 
@@ -35,7 +35,7 @@ class SimRobot:
     def read(self) -> RobotReading:
         s = self.sim
         w = self.world
-        n = lambda x: x[w].detach().cpu().numpy().astype(np.float64)  # noqa: E731
+        n = lambda x: x[w].detach().cpu().numpy().astype(np.float64)
         rp, rq, _ = self.view.s_racket
         return RobotReading(
             t=self.t, base_pos_w=n(s.qpos[:, 0:3]), base_quat_w=n(s.qpos[:, 3:7]),

@@ -15,7 +15,7 @@ import torch
 GRAVITY = 9.81
 DEFAULT_L = 3.4
 
-__all__ = ["GRAVITY", "DEFAULT_L", "acceleration", "rk4_step", "rollout", "check_length"]
+__all__ = ["DEFAULT_L", "GRAVITY", "acceleration", "check_length", "rk4_step", "rollout"]
 
 
 def check_length(L: float | torch.Tensor) -> None:

@@ -16,7 +16,8 @@ def test_two_gloo_processes_keep_identical_weights(tmp_path, small_dataset_path)
            "-m", "badminton_rl.train", "stage=s1", "device=cpu", "num_envs=2",
            "max_iterations=2", "agent.num_steps_per_env=4", f"env.dataset.path={small_dataset_path}",
            f"hydra.run.dir={tmp_path / 'run'}"]
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    proc = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True,
+                          timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     for it in (1, 2):
         w0 = torch.load(dump / f"rank0_it{it}.pt", weights_only=True)

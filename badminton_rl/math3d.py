@@ -57,8 +57,20 @@ def quat_apply_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 
 
 def quat_axis(q: torch.Tensor, axis: int) -> torch.Tensor:
-    """World-frame direction of the body's local axis ``axis`` (0=x, 1=y, 2=z)."""
-    return quat_to_matrix(q)[..., :, axis]
+    """World-frame direction of the body's local axis ``axis`` (0=x, 1=y, 2=z).
+
+    Only that column of the rotation matrix is computed (the hot path calls this every step).
+    """
+    w, x, y, z = q.unbind(-1)
+    if axis == 0:
+        cols = (1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))
+    elif axis == 1:
+        cols = (2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
+    elif axis == 2:
+        cols = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    else:
+        raise ValueError(f"axis must be 0, 1 or 2, got {axis}")
+    return torch.stack(cols, dim=-1)
 
 
 def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:

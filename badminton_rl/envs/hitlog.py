@@ -53,13 +53,12 @@ class HitLog:
         self.last = {"mask": mask, **e}
         m = mask.float()
         self.hits += m
-        self.hit_sum += torch.stack([(e[k] * m).sum() for k in HIT_KEYS])
+        self.hit_sum += (torch.stack([e[k] for k in HIT_KEYS], dim=1) * m.unsqueeze(1)).sum(0)
         self.hit_count += m.sum()
 
     def record_terms(self, rewards) -> None:
         """Add this step's weighted per-term rewards (summed over worlds)."""
-        vals = torch.stack([rewards.last_terms[t].sum() for t in rewards.term_names]) \
-            if rewards.term_names else torch.zeros(0, device=self.hit_sum.device)
+        vals = rewards.last_weighted.sum(0)  # (T,)
         self.term_sum = vals if self.term_sum is None else self.term_sum + vals
         self._names_for_terms = list(rewards.term_names)
         self.steps += 1

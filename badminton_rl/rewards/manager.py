@@ -82,6 +82,8 @@ class RewardManager:
             k: torch.zeros(self.num_envs, device=self.device) for k in self._specs}
         # (N, T), columns in term_names order: one masked_fill_ resets every term of a world
         self._episode_sums = torch.zeros(self.num_envs, len(self._specs), device=self.device)
+        self._scale: torch.Tensor | None = None  # (T,) weight * dt, built at the first step
+        self.last_weighted = torch.zeros_like(self._episode_sums)
 
     @staticmethod
     def _parse_entry(name: str, entry: Any, spec: TermSpec) -> tuple[float, dict] | None:
@@ -177,17 +179,24 @@ class RewardManager:
         if abs(state.info.control_dt - self.dt) > 1e-9:
             raise ValueError(f"RewardManager built with dt = {self.dt} s, but the state's "
                              f"control_dt is {state.info.control_dt} s (pass the policy period)")
-        total = torch.zeros(n, device=self.device)
-        for k, (name, spec) in enumerate(self._specs.items()):
+        if not self._specs:
+            return torch.zeros(n, device=self.device)
+        values = []
+        for name, spec in self._specs.items():
             value = spec.fn(state, **self._params[name])
             if value.shape != (n,):
                 raise ValueError(f"reward term {name!r} returned shape {tuple(value.shape)}, "
                                  f"expected ({n},)")
-            weighted = value * (self._weights[name] * self.dt)
-            self.last_terms[name] = weighted
-            self._episode_sums[:, k] += weighted
-            total += weighted
-        return total
+            values.append(value)
+        # one stacked multiply-add for all terms (a few kernels instead of four per term)
+        if self._scale is None or self._scale.device != values[0].device:
+            self._scale = torch.tensor([self._weights[t] * self.dt for t in self._specs],
+                                       device=values[0].device, dtype=values[0].dtype)
+        weighted = torch.stack(values, dim=1) * self._scale  # (N, T)
+        self._episode_sums += weighted
+        self.last_weighted = weighted  # (N, T) in term_names order
+        self.last_terms = dict(zip(self._specs, weighted.unbind(1)))
+        return weighted.sum(dim=1)
 
     def reset(self, env_ids: torch.Tensor | Sequence[int] | None = None) -> dict[str, torch.Tensor]:
         """Mean episode sum per term over the worlds being reset, then zero their sums.

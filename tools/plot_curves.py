@@ -1,0 +1,68 @@
+"""Learning curves from tensorboard event files (several resumed chunks are joined by step).
+
+    python tools/plot_curves.py outputs/run_a outputs/run_b --out docs/figures/s1_curves.png \\
+        --tags Train/mean_reward Train/mean_episode_length Episode/falls_per_episode
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+DEFAULT_TAGS = ["Train/mean_reward", "Train/mean_episode_length", "Episode/falls_per_episode",
+                "Episode_Reward/target_approach", "Episode_Reward/face_the_net",
+                "Perf/total_fps"]
+
+
+def read_scalars(paths: list[str], tags: list[str]) -> dict[str, list[tuple[int, float]]]:
+    out: dict[str, dict[int, float]] = {t: {} for t in tags}
+    for p in paths:
+        ev = EventAccumulator(str(p), size_guidance={"scalars": 0})
+        ev.Reload()
+        have = set(ev.Tags()["scalars"])
+        for t in tags:
+            if t in have:
+                for e in ev.Scalars(t):
+                    out[t][e.step] = e.value
+    return {t: sorted(v.items()) for t, v in out.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("paths", nargs="+", help="run folders or event files, in training order")
+    ap.add_argument("--tags", nargs="+", default=DEFAULT_TAGS)
+    ap.add_argument("--out", default="outputs/figures/curves.png")
+    ap.add_argument("--title", default="")
+    a = ap.parse_args()
+    data = read_scalars(a.paths, a.tags)
+    tags = [t for t in a.tags if data[t]]
+    if not tags:
+        raise SystemExit(f"none of the tags {a.tags} found in {a.paths}")
+    cols = 3
+    rows = (len(tags) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False)
+    for ax, t in zip(axes.flat, tags):
+        xs, ys = zip(*data[t])
+        ax.plot(xs, ys, lw=1.0)
+        ax.set_title(t, fontsize=9)
+        ax.set_xlabel("iteration", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(tags):]:
+        ax.axis("off")
+    if a.title:
+        fig.suptitle(a.title, fontsize=10)
+    fig.tight_layout()
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(a.out, dpi=90)
+    print(f"wrote {a.out} ({', '.join(tags)})")
+
+
+if __name__ == "__main__":
+    main()

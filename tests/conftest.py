@@ -28,7 +28,7 @@ def make_env(small_dataset_path):
 
     def _make(num_envs: int = 4, overrides: tuple[str, ...] = ()):
         cfg = compose_config([f"num_envs={num_envs}", "device=cpu",
-                             f"env.dataset.path={small_dataset_path}", *overrides])
+                             f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000", *overrides])
         torch.manual_seed(0)
         return BadmintonEnv(env_config_from_hydra(cfg))
 

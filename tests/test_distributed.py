@@ -14,7 +14,7 @@ def test_two_gloo_processes_keep_identical_weights(tmp_path, small_dataset_path)
     env = dict(os.environ, BADMINTON_RL_DUMP_WEIGHTS=str(dump), OMP_NUM_THREADS="1")
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
            "-m", "badminton_rl.train", "stage=s1", "device=cpu", "num_envs=2",
-           "max_iterations=2", "agent.num_steps_per_env=4", f"env.dataset.path={small_dataset_path}",
+           "max_iterations=2", "agent.num_steps_per_env=4", f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
            f"hydra.run.dir={tmp_path / 'run'}"]
     proc = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True,
                           timeout=900)

@@ -129,3 +129,13 @@ def test_dataset_missing_fields(small_dataset_path):
     ds.flight_pos = None
     with pytest.raises(ValueError, match="flight_pos"):
         TargetSchedule(ds, 2, 0.02, ScheduleConfig(), "cpu", need_flights=True)
+
+
+def test_dataset_file_of_other_settings_is_refused(small_dataset_path):
+    from badminton_rl.envs.config import DatasetConfig
+    from badminton_rl.envs.datasets import load_or_generate
+
+    ok = load_or_generate(DatasetConfig(path=str(small_dataset_path), n_raw=100_000, seed=0))
+    assert len(ok) > 0
+    with pytest.raises(ValueError, match="generated with"):
+        load_or_generate(DatasetConfig(path=str(small_dataset_path), n_raw=2_000_000, seed=0))

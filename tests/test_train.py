@@ -28,7 +28,7 @@ def s1_run(tmp_path_factory, small_dataset_path):
 
     out = tmp_path_factory.mktemp("s1")
     cfg = compose_train(["stage=s1", "num_envs=8", "device=cpu", "max_iterations=2",
-                         f"env.dataset.path={small_dataset_path}", "agent.num_steps_per_env=8"])
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000", "agent.num_steps_per_env=8"])
     summary = run(cfg, str(out))
     return out, summary
 
@@ -52,7 +52,7 @@ def test_s2_resumes_from_s1(s1_run, tmp_path, small_dataset_path):
 
     out, _ = s1_run
     cfg = compose_train(["stage=s2", "num_envs=8", "device=cpu", "max_iterations=1",
-                         f"env.dataset.path={small_dataset_path}", "agent.num_steps_per_env=8",
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000", "agent.num_steps_per_env=8",
                          f"resume={out / 'model_last.pt'}"])
     summary = run(cfg, str(tmp_path))
     assert summary["iteration"] == 3
@@ -72,7 +72,7 @@ def test_resume_gives_identical_actions_and_iteration(s1_run, small_dataset_path
 
     out, _ = s1_run
     cfg = compose_train(["stage=s1", "num_envs=4", "device=cpu",
-                         f"env.dataset.path={small_dataset_path}"])
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000"])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     obs = env.get_observations()
     runners = []
@@ -146,7 +146,7 @@ def test_obs_size_mismatch_refused(s1_run, small_dataset_path):
 
     out, _ = s1_run
     cfg = compose_train(["stage=s1", "num_envs=2", "device=cpu", "obs.long_history=10",
-                         f"env.dataset.path={small_dataset_path}"])
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000"])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     r = BadmintonRunner(env, agent_cfg(cfg), log_dir=None, device="cpu")
     with pytest.raises(CheckpointError, match=r"size 1662.*size 1032"):

@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> dict:
     n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
     overrides = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
                  f"env.dataset.seed={a.dataset_seed}", f"env.dataset.n_raw={a.dataset_raw}",
-                 f"env.dataset.path=data/targets_seed{a.dataset_seed}.pt"]
+                 f"env.dataset.path=data/targets_seed{a.dataset_seed}_n{a.dataset_raw}.pt"]
     if meta.get("obs_variant"):
         overrides.append(f"obs={meta['obs_variant']}")
     cfg = compose_config(overrides + list(a.overrides))

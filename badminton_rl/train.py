@@ -16,6 +16,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from badminton_rl.cfgutil import to_plain
 
+# NVLink multicast stays off in NCCL, PyTorch and NVSHMEM: on shared multi-GPU hosts a program
+# using it can take the host's GPUs out of service. Forced, not defaulted.
+NO_MULTICAST = {"NCCL_NVLS_ENABLE": "0", "TORCH_SYMM_MEM_DISABLE_MULTICAST": "1",
+                "NVSHMEM_DISABLE_NVLS": "1"}
+os.environ.update(NO_MULTICAST)
+
 
 def compose_config(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     """Compose ``conf/train.yaml`` with Hydra overrides, outside a Hydra app (tools, tests)."""
@@ -65,8 +71,11 @@ def run(cfg: DictConfig, log_dir: str | None) -> dict:
               f"{runner.current_learning_iteration}", flush=True)
     t0 = time.time()
     n = runner.learn(int(cfg.max_iterations), max_minutes=cfg.max_minutes)
+    wall = time.time() - t0
+    steps = n * int(cfg.agent.num_steps_per_env) * env.num_envs * world
     summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,
-               "wall_s": time.time() - t0, "log_dir": log_dir, "rank": rank,
+               "wall_s": wall, "env_steps_per_s_all_ranks": steps / max(wall, 1e-9),
+               "world_size": world, "log_dir": log_dir, "rank": rank,
                "checkpoint": os.path.join(log_dir, "model_last.pt") if log_dir else None}
     print(f"[badminton_rl] done: {summary}", flush=True)
     return summary

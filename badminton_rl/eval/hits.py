@@ -13,8 +13,6 @@ from typing import Any
 
 import torch
 
-from badminton_rl.mdp.terminations import fallen
-
 
 def _stats(x: torch.Tensor) -> dict[str, float]:
     if x.numel() == 0:
@@ -81,5 +79,3 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         "wall_s": time.perf_counter() - t0,
     }
 
-
-__all__ = ["evaluate", "fallen"]

@@ -12,7 +12,7 @@ Units: SI (m, s, rad, N, N*m).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import torch
 
@@ -152,9 +152,3 @@ def default_robot_info(device: str = "cpu") -> RobotInfo:
         total_mass=30.0,
         control_dt=0.02,
     )
-
-
-def state_tensors(obj) -> dict[str, torch.Tensor]:
-    """Flat ``{name: tensor}`` view of a state dataclass (for NaN checks and logging)."""
-    return {f.name: getattr(obj, f.name) for f in fields(obj)
-            if isinstance(getattr(obj, f.name), torch.Tensor)}

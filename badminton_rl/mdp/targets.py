@@ -110,10 +110,6 @@ class TargetSchedule:
         """Bool (N,): the episode's schedule is over (six instants plus recovery)."""
         return step >= self.end_step
 
-    def targets_hit(self, step: torch.Tensor) -> torch.Tensor:
-        """Number of scheduled instants that have passed, ``(N,)`` long."""
-        return (self.hit_step <= step.unsqueeze(-1)).sum(-1)
-
     def shuttle_history(self, step: torch.Tensor, frames: int) -> torch.Tensor:
         """World shuttle positions of the active flight now and ``frames - 1`` frames before.
 

@@ -169,7 +169,6 @@ class BatchedSim:
         self.home_qvel = torch.as_tensor(key.qvel, dtype=torch.float32, device=dev)
         self.home_ctrl = torch.as_tensor(key.ctrl, dtype=torch.float32, device=dev)
         self._sensor_slices = self._index_sensors()
-        self.invalid_count = 0  # worlds found invalid since construction (host counter)
 
         self._graph = self._fwd_graph = self._reset_graph = None
         self._warm_and_capture()
@@ -260,11 +259,6 @@ class BatchedSim:
                 wp.capture_launch(self._graph)
             else:
                 self._physics()
-
-    def physics_step(self) -> None:
-        """One raw physics step (no graph); for benchmarks and tests."""
-        with wp.ScopedDevice(self.wp_device):
-            mjw.step(self.m, self.d)
 
     def synchronize(self) -> None:
         """Wait for the device (for timing)."""

@@ -99,9 +99,9 @@ class BadmintonEnv(VecEnv):
         self.sim.step()
         self.episode_length_buf += 1
 
-        self.timers.update(self.view.contact_forces() > self.cfg.robot.contact_threshold,
-                           torch.stack([p[:, 2] for p in self.view.s_feet_pos], dim=1))
-        state = self._read_state()
+        feet = self.view.feet_raw()
+        self.timers.update(feet["contact"], feet["pos_w"][..., 2])
+        state = self._read_state(feet)
         invalid = self.sim.invalid_worlds()
         reward = torch.nan_to_num(self.rewards.compute(state), nan=0.0, posinf=0.0, neginf=0.0)
         reward = torch.where(invalid, 0.0, reward)
@@ -132,12 +132,12 @@ class BadmintonEnv(VecEnv):
                 raise ValueError(f"non-finite actions in world(s) {worlds[:20]}"
                                  f"{' ...' if len(worlds) > 20 else ''}")
 
-    def _read_state(self) -> MdpState:
+    def _read_state(self, feet: dict | None = None) -> MdpState:
         v = self.view
         return MdpState(
             info=self.info,
             robot=v.robot(self.actions, self.prev_actions, self.joint_vel_prev),
-            feet=v.feet(self.timers),
+            feet=v.feet(self.timers, feet),
             racket=v.racket(),
             target=self.schedule.state(self.episode_length_buf),
             episode_time=self.episode_length_buf.float() * self.dt,

@@ -118,14 +118,19 @@ class RobotView:
     def contact_forces(self) -> torch.Tensor:
         return torch.stack([self._contact_force(c) for c in self.s_feet_contact], dim=1)
 
-    def feet(self, timers) -> FeetState:
+    def feet_raw(self) -> dict[str, torch.Tensor]:
+        """Foot sensor values ``(N, F, ...)`` and the contact flags, read once per state."""
         force = self.contact_forces()
+        return {"pos_w": torch.stack(self.s_feet_pos, dim=1),
+                "quat_w": torch.stack(self.s_feet_quat, dim=1),
+                "lin_vel_w": torch.stack(self.s_feet_vel, dim=1),
+                "contact_force": force, "contact": force > self.cfg.contact_threshold}
+
+    def feet(self, timers, raw: dict[str, torch.Tensor] | None = None) -> FeetState:
+        """Foot state; ``raw`` from :meth:`feet_raw` when the caller already read it."""
+        raw = raw or self.feet_raw()
         return FeetState(
-            pos_w=torch.stack(self.s_feet_pos, dim=1),
-            quat_w=torch.stack(self.s_feet_quat, dim=1),
-            lin_vel_w=torch.stack(self.s_feet_vel, dim=1),
-            contact_force=force,
-            contact=force > self.cfg.contact_threshold,
+            **raw,
             first_contact=timers.first_contact,
             air_time=timers.air_time,
             contact_time=timers.contact_time,

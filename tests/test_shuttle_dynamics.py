@@ -33,8 +33,7 @@ def test_acceleration_matches_formula_and_per_flight_length():
 @pytest.mark.parametrize("integrator", ["reference", "fast"])
 def test_drag_only_flight_matches_analytic(monkeypatch, integrator):
     """Gravity off: v(t) = v0 / (1 + v0 t / L), x(t) = L ln(1 + v0 t / L) along a line."""
-    monkeypatch.setattr(dynamics, "GRAVITY", 0.0)
-    monkeypatch.setattr(dataset, "GRAVITY", 0.0)
+    monkeypatch.setattr(dynamics, "GRAVITY", 0.0)  # both integrators read it at call time
     v0 = torch.tensor([25.0, 13.0, 5.0], dtype=F64)
     dt, n_steps = 0.01, 150
     vel0 = torch.stack((-v0, torch.zeros(3, dtype=F64), torch.zeros(3, dtype=F64)), dim=1)

@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import torch
 
-from badminton_rl.shuttle.dynamics import GRAVITY
+from badminton_rl.shuttle import dynamics  # g read at call time: tests patch dynamics.GRAVITY
 
 SAMPLE_DT = 0.02  # s, 50 Hz flight samples (the policy rate)
 STEP_FRACTION = 0.1  # RK4 step as a fraction of the local time scale; 0.1 keeps errors < 0.1 mm
@@ -39,7 +39,7 @@ class _RK4:
         torch.mul(vx, vx, out=tmp).addcmul_(vy, vy).addcmul_(vz, vz).sqrt_().mul_(nil)
         torch.mul(tmp, vx, out=ax)
         torch.mul(tmp, vy, out=ay)
-        torch.mul(tmp, vz, out=az).sub_(GRAVITY)
+        torch.mul(tmp, vz, out=az).sub_(dynamics.GRAVITY)
 
     def step(self, s_in: torch.Tensor, s_out: torch.Tensor, nil: torch.Tensor,
              h: torch.Tensor | float | None = None) -> torch.Tensor:
@@ -53,7 +53,7 @@ class _RK4:
         px, py, pz, vx, vy, vz, t = s_in.unbind(0)
         if h is None:  # dt = c * min(L/|v|, |v|/g), both from the speed of stage 1
             torch.mul(vx, vx, out=tmp).addcmul_(vy, vy).addcmul_(vz, vz).sqrt_()
-            torch.mul(tmp, STEP_FRACTION / GRAVITY, out=hh)
+            torch.mul(tmp, STEP_FRACTION / dynamics.GRAVITY, out=hh)
             torch.mul(tmp, nil, out=ux).reciprocal_().mul_(-STEP_FRACTION)
             torch.minimum(hh, ux, out=hh)
         elif isinstance(h, torch.Tensor):

@@ -36,6 +36,10 @@ import warp as wp
 
 from badminton_rl.cfgutil import ConfigError
 
+# Warp prints a banner and one line per compiled module; BADMINTON_RL_WARP_VERBOSE=1 keeps them.
+if os.environ.get("BADMINTON_RL_WARP_VERBOSE", "0") != "1":
+    wp.config.log_level = wp.LOG_WARNING
+
 __all__ = ["RANDOMIZABLE_FIELDS", "BatchedSim", "SimConfig", "load_mj_model"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -139,3 +141,14 @@ def test_dataset_file_of_other_settings_is_refused(small_dataset_path):
     assert len(ok) > 0
     with pytest.raises(ValueError, match="generated with"):
         load_or_generate(DatasetConfig(path=str(small_dataset_path), n_raw=2_000_000, seed=0))
+
+
+def test_invalid_world_is_reset_and_does_not_poison_logs(env):
+    env.step(torch.zeros(4, 21))
+    env.sim.qvel[1, 7] = float("nan")  # world 1's physics goes invalid
+    obs, rew, dones, _ = env.step(torch.zeros(4, 21))
+    assert dones[1] and env.last_invalid[1] and not env.last_invalid[[0, 2, 3]].any()
+    assert torch.isfinite(rew).all() and torch.isfinite(obs["policy"]).all()
+    log = env.hitlog.flush()
+    assert all(math.isfinite(v) for v in log.values()), log
+    assert log["Episode/invalid_per_episode"] > 0

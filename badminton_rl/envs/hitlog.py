@@ -45,20 +45,22 @@ class HitLog:
 
     def record(self, s: MdpState, dt: float) -> None:
         tau, qd = s.robot.joint_torque, s.robot.joint_vel
-        self.energy += (tau * qd).abs().sum(-1) * dt
-        self.torque_sq += tau.square().sum(-1) * dt
+        # a world whose physics went invalid (NaN) this step must not poison the sums
+        self.energy += torch.nan_to_num((tau * qd).abs().sum(-1) * dt, nan=0.0, posinf=0.0)
+        self.torque_sq += torch.nan_to_num(tau.square().sum(-1) * dt, nan=0.0, posinf=0.0)
         e = hit_errors(s)
         e["success"] = ((e["pos_err"] < self.pos_tol) & (e["ori_err"] < self.ori_tol)).float()
         mask = s.target.hit_now
         self.last = {"mask": mask, **e}
         m = mask.float()
         self.hits += m
-        self.hit_sum += (torch.stack([e[k] for k in HIT_KEYS], dim=1) * m.unsqueeze(1)).sum(0)
+        vals = torch.stack([e[k] for k in HIT_KEYS], dim=1)
+        self.hit_sum += torch.where(mask.unsqueeze(1), vals, 0.0).nan_to_num(0.0).sum(0)
         self.hit_count += m.sum()
 
     def record_terms(self, rewards) -> None:
         """Add this step's weighted per-term rewards (summed over worlds)."""
-        vals = rewards.last_weighted.sum(0)  # (T,)
+        vals = rewards.last_weighted.nan_to_num(0.0).sum(0)  # (T,)
         self.term_sum = vals if self.term_sum is None else self.term_sum + vals
         self._names_for_terms = list(rewards.term_names)
         self.steps += 1
@@ -69,7 +71,7 @@ class HitLog:
                                     (self.energy * d).sum(), (self.torque_sq * d).sum(),
                                     (self.hits * d).sum()])
         sums = rewards.episode_sums  # (N, T) weighted, dt-scaled
-        acc = (sums * d.unsqueeze(-1)).sum(0)
+        acc = torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
         self.reward_sum = acc if self.reward_sum is None else self.reward_sum + acc
         self._term_names = list(rewards.term_names)
         for buf in (self.energy, self.torque_sq, self.hits):

@@ -65,9 +65,13 @@ class BadmintonEnv(VecEnv):
         self.timers = FeetTimers(n, 2, self.dt, dev)
         self.obs = obs_mod.ObservationBuilder(cfg.obs, n, dev)
         self.rewards, self.curriculum = build_stage(stage, n, dev, self.dt)
+        self._compute_rewards = self.rewards.compute
+        self._sigmas: dict[str, torch.Tensor] = {}
         self.rand = DomainRandomizer(self.sim, cfg.domain_rand, cfg.robot.base_body,
                                      self.view.dadr, enabled=self.randomize)
         self.hitlog = HitLog(n, dev)
+        if cfg.compile:
+            self._compile_hot_path()
 
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.prev_actions = torch.zeros_like(self.actions)
@@ -103,7 +107,7 @@ class BadmintonEnv(VecEnv):
         self.timers.update(feet["contact"], feet["pos_w"][..., 2])
         state = self._read_state(feet)
         invalid = self.sim.invalid_worlds()
-        reward = torch.nan_to_num(self.rewards.compute(state), nan=0.0, posinf=0.0, neginf=0.0)
+        reward = torch.nan_to_num(self._compute_rewards(state), nan=0.0, posinf=0.0, neginf=0.0)
         reward = torch.where(invalid, 0.0, reward)
         self.hitlog.record(state, self.dt)
         self.hitlog.record_terms(self.rewards)
@@ -197,8 +201,7 @@ class BadmintonEnv(VecEnv):
             sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"))
             for k, v in sig.items():
                 log[f"Curriculum/{k}"] = float(v)
-            if self.curriculum.term in self.rewards.term_names:
-                self.rewards.set_params(self.curriculum.term, **sig)
+            self._set_sigmas(sig)
         self._steps_since_flush = 0
         self._flush_wall = now
         return log
@@ -224,6 +227,28 @@ class BadmintonEnv(VecEnv):
             "physics_dt": self.sim.cfg.dt,
         }
 
+    def _compile_hot_path(self) -> None:
+        """``torch.compile`` the reward terms and the hit metrics (``env.compile=true``).
+
+        The curriculum's sigmas become 0-d tensors updated in place, so that tightening them
+        never triggers a recompilation (a Python float would be a guard).
+        """
+        if self.curriculum is not None and self.curriculum.term in self.rewards.term_names:
+            self._sigmas = {k: torch.tensor(float(v), device=self.device)
+                            for k, v in self.curriculum.sigmas().items()}
+            self.rewards.set_params(self.curriculum.term, **self._sigmas)
+        self._compute_rewards = torch.compile(self.rewards.compute, dynamic=False)
+        self.hitlog.record = torch.compile(self.hitlog.record, dynamic=False)
+
+    def _set_sigmas(self, sig: dict[str, float]) -> None:
+        if self.curriculum is None or self.curriculum.term not in self.rewards.term_names:
+            return
+        if self._sigmas:
+            for k, v in sig.items():
+                self._sigmas[k].fill_(float(v))
+        else:
+            self.rewards.set_params(self.curriculum.term, **sig)
+
     # ------------------------------------------------------------------ checkpoint helpers
     def state_dict(self) -> dict:
         """Training state of the env that a resume must restore (the S2 curriculum)."""
@@ -234,5 +259,4 @@ class BadmintonEnv(VecEnv):
         self.iteration = int(sd.get("iteration", 0))
         if self.curriculum is not None and sd.get("curriculum") is not None:
             self.curriculum.load_state_dict(sd["curriculum"])
-            if self.curriculum.term in self.rewards.term_names:
-                self.rewards.set_params(self.curriculum.term, **self.curriculum.sigmas())
+            self._set_sigmas(self.curriculum.sigmas())

@@ -42,6 +42,7 @@ class EnvConfig:
     clip_actions: float = 100.0
     check_actions: bool = True  # NaN/shape check of the actions (one host sync per step)
     log_interval: int = 24  # steps between log flushes (the runner sets num_steps_per_env)
+    compile: bool = False  # torch.compile the reward terms and hit metrics (fewer GPU kernels)
     sim: SimConfig = field(default_factory=SimConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     obs: ObsConfig = field(default_factory=ObsConfig)
@@ -53,7 +54,8 @@ class EnvConfig:
     stage: dict[str, Any] = field(default_factory=dict)  # rewards, curriculum, switches
 
 
-_ENV_KEYS = ("action_scale", "clip_actions", "check_actions", "log_interval", "schedule",
+_ENV_KEYS = ("action_scale", "clip_actions", "check_actions", "log_interval", "compile",
+             "schedule",
              "termination", "domain_rand", "init", "dataset")
 
 
@@ -80,7 +82,8 @@ def env_config_from_hydra(cfg: Mapping[str, Any]) -> EnvConfig:
         obs=from_mapping(ObsConfig, cfg.get("obs"), "obs"),
         stage=dict(cfg.get("stage") or {}),
         **{k: v for k, v in env.items() if k in ("action_scale", "clip_actions",
-                                                   "check_actions", "log_interval")},
+                                                   "check_actions", "log_interval",
+                                                   "compile")},
     )
     for key, cls in (("schedule", ScheduleConfig), ("termination", TerminationConfig),
                      ("domain_rand", DomainRandConfig), ("init", InitConfig),

@@ -2,6 +2,7 @@
 action_scale: 0.25
 clip_actions: 100.0
 check_actions: true
+compile: false            # torch.compile reward terms and hit metrics (fewer kernels on a GPU)
 log_interval: 24          # set to agent.num_steps_per_env by the trainer
 schedule:
   num_targets: 6

@@ -24,9 +24,9 @@ import numpy as np
 import torch
 
 from badminton_rl.cfgutil import from_mapping
-from badminton_rl.math3d import quat_apply_inverse, quat_from_z_axis, yaw_from_quat
+from badminton_rl.math3d import quat_from_z_axis
 from badminton_rl.mdp import observations as om
-from badminton_rl.mdp.state import MdpState, RobotInfo, default_robot_info
+from badminton_rl.mdp.state import MdpState, RobotInfo, base_frame_terms, default_robot_info
 from badminton_rl.shuttle.ekf import ShuttleEKF
 
 from .interfaces import RobotInterface, RobotReading, ShuttleSource
@@ -93,7 +93,6 @@ class DeployLoop:
         self._idle_quat = quat_from_z_axis(
             torch.tensor([idle.normal_w], dtype=torch.float32))[0].numpy()
         self._state = MdpState.zeros(1, self.info)  # reused: only actor fields are rewritten
-        self._down = torch.tensor([[0.0, 0.0, -1.0]])
 
     # ------------------------------------------------------------------ target
     def _target(self, t: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -123,11 +122,9 @@ class DeployLoop:
         part = [x[:, cut[i]:cut[i + 1]] for i in range(len(cut) - 1)]
         quat = part[1]
         s.robot.base_pos_w, s.robot.base_quat_w, s.robot.base_lin_vel_w = part[0], quat, part[2]
-        vecs = torch.cat((part[2], self._down)).unsqueeze(0)  # (1, 2, 3): velocity, gravity
-        vel_b, grav_b = quat_apply_inverse(quat.unsqueeze(1), vecs).unbind(1)
-        s.robot.base_lin_vel_b, s.robot.projected_gravity_b = vel_b, grav_b
+        (s.robot.base_lin_vel_b, s.robot.projected_gravity_b,
+         s.robot.base_yaw) = base_frame_terms(quat, part[2])
         s.robot.base_ang_vel_b = part[3]
-        s.robot.base_yaw = yaw_from_quat(quat)
         s.robot.joint_pos, s.robot.joint_vel = part[4], part[5]
         s.robot.actions = self.actions
         s.racket.pos_w, s.racket.quat_w = part[6], part[7]

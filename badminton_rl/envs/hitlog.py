@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import torch
 
-from badminton_rl.math3d import angle_between, quat_axis
 from badminton_rl.mdp.state import MdpState
+from badminton_rl.rewards.hit import racket_errors
 
 HIT_KEYS = ("pos_err", "ori_err", "speed", "speed_normal", "success")
 EP_KEYS = ("episodes", "falls", "invalid", "energy", "torque_sq", "hits")
@@ -19,14 +19,8 @@ EP_KEYS = ("episodes", "falls", "invalid", "energy", "torque_sq", "hits")
 
 def hit_errors(s: MdpState) -> dict[str, torch.Tensor]:
     """Per-world errors of the racket against the active target, ``(N,)`` each."""
-    n_star = quat_axis(s.target.quat_w, 2)
-    v = s.racket.lin_vel_w
-    return {
-        "pos_err": (s.racket.pos_w - s.target.pos_w).norm(dim=-1),
-        "ori_err": angle_between(quat_axis(s.racket.quat_w, 2), n_star),
-        "speed": v.norm(dim=-1),
-        "speed_normal": (v * n_star).sum(-1),
-    }
+    r, t = s.racket, s.target
+    return racket_errors(r.pos_w, r.quat_w, r.lin_vel_w, t.pos_w, t.quat_w)
 
 
 class HitLog:

@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 import mujoco
 import torch
 
-from badminton_rl.math3d import quat_apply_inverse, yaw_from_quat
-from badminton_rl.mdp.state import FeetState, RacketState, RobotInfo, RobotState
+from badminton_rl.mdp.state import FeetState, RacketState, RobotInfo, RobotState, base_frame_terms
 from badminton_rl.sim import robot_spec
 from badminton_rl.sim.simulator import BatchedSim
 
@@ -95,16 +94,15 @@ class RobotView:
         s = self.sim
         quat = s.qpos[:, 3:7]
         lin_w = s.qvel[:, 0:3]
-        grav = quat_apply_inverse(quat, torch.tensor([0.0, 0.0, -1.0], device=quat.device)
-                                  .expand_as(lin_w))
+        lin_b, grav, yaw = base_frame_terms(quat, lin_w)
         return RobotState(
             base_pos_w=s.qpos[:, 0:3],
             base_quat_w=quat,
             base_lin_vel_w=lin_w,
-            base_lin_vel_b=quat_apply_inverse(quat, lin_w),
+            base_lin_vel_b=lin_b,
             base_ang_vel_b=s.qvel[:, 3:6],  # free-joint angular velocity is in the body frame
             projected_gravity_b=grav,
-            base_yaw=yaw_from_quat(quat),
+            base_yaw=yaw,
             joint_pos=s.qpos[:, self.qadr],
             joint_vel=s.qvel[:, self.dadr],
             joint_vel_prev=joint_vel_prev,

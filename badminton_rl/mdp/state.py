@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import torch
 
+from badminton_rl.math3d import quat_apply_inverse, yaw_from_quat
+
 NUM_JOINTS = 21
 NUM_FEET = 2
 
@@ -131,6 +133,18 @@ class MdpState:
                              torch.zeros(n, dtype=torch.long, device=device),
                              z(n, 3), quat.clone(), z(n))
         return MdpState(info, robot, feet, racket, target, z(n))
+
+
+def base_frame_terms(base_quat_w: torch.Tensor, base_lin_vel_w: torch.Tensor
+                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Derived base quantities of the observation, ``(N, 3), (N, 3), (N,)``: linear velocity
+    in the base frame, unit gravity in the base frame, heading. One place for the env and the
+    deploy loop, so both build the very same observation."""
+    down = torch.zeros_like(base_lin_vel_w)
+    down[:, 2] = -1.0
+    vecs = torch.stack((base_lin_vel_w, down), dim=1)  # one rotation for both vectors
+    lin_vel_b, grav_b = quat_apply_inverse(base_quat_w.unsqueeze(1), vecs).unbind(1)
+    return lin_vel_b, grav_b, yaw_from_quat(base_quat_w)
 
 
 def default_robot_info(device: str = "cpu") -> RobotInfo:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -23,5 +24,5 @@ def fallen(s: MdpState, cfg: TerminationConfig) -> torch.Tensor:
     """Bool (N,): base too low or tilted past ``max_tilt``."""
     low = s.robot.base_pos_w[:, 2] < cfg.min_base_height
     # projected gravity z = -cos(tilt)
-    tilted = -s.robot.projected_gravity_b[:, 2] < torch.cos(torch.tensor(cfg.max_tilt))
+    tilted = -s.robot.projected_gravity_b[:, 2] < math.cos(cfg.max_tilt)
     return low | tilted

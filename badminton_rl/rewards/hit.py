@@ -18,9 +18,24 @@ from ..math3d import angle_between, quat_axis
 from ..mdp.state import MdpState
 from .registry import reward_term
 
-__all__ = ["SPEED_CREDIT", "hold", "swing", "swing_reward", "y_align"]
+__all__ = ["SPEED_CREDIT", "hold", "racket_errors", "swing", "swing_reward", "y_align"]
 
 SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
+
+
+def racket_errors(racket_pos: torch.Tensor, racket_quat: torch.Tensor,
+                  racket_vel: torch.Tensor, target_pos: torch.Tensor,
+                  target_quat: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The hit's error terms, ``(...)`` each: ``pos_err`` |p - p*| (m), ``ori_err`` the angle
+    between the racket z-axis and n* (rad), ``speed`` |v| and ``speed_normal`` v . n* (m/s).
+    Used by :func:`swing_reward` and by the env's hit metrics, so both judge the same thing."""
+    n_star = quat_axis(target_quat, 2)
+    return {
+        "pos_err": (racket_pos - target_pos).norm(dim=-1),
+        "ori_err": angle_between(quat_axis(racket_quat, 2), n_star),
+        "speed": racket_vel.norm(dim=-1),
+        "speed_normal": (racket_vel * n_star).sum(-1),
+    }
 
 
 def swing_reward(racket_pos: torch.Tensor, racket_quat: torch.Tensor, racket_vel: torch.Tensor,
@@ -40,11 +55,9 @@ def swing_reward(racket_pos: torch.Tensor, racket_quat: torch.Tensor, racket_vel
     Shapes: positions/velocity ``(..., 3)``, quaternions ``(..., 4)``; returns ``(...)`` in
     ``[0, 1.3)``: 1.0 for a perfect still hit, -> 1.3 as the speed along ``n*`` grows.
     """
-    e_pos2 = torch.sum(torch.square(racket_pos - target_pos), dim=-1)
-    n_star = quat_axis(target_quat, 2)
-    e_ori = angle_between(quat_axis(racket_quat, 2), n_star)
-    v_n = torch.clamp(torch.sum(racket_vel * n_star, dim=-1), min=0.0)
-    precision = torch.exp(-e_pos2 / sigma_p) * torch.exp(-e_ori / sigma_r)
+    e = racket_errors(racket_pos, racket_quat, racket_vel, target_pos, target_quat)
+    v_n = torch.clamp(e["speed_normal"], min=0.0)
+    precision = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
     return precision + SPEED_CREDIT * (1.0 - torch.exp(-v_n / sigma_v))
 
 

@@ -26,8 +26,8 @@ def make_env(small_dataset_path):
     from badminton_rl.envs.config import env_config_from_hydra
     from badminton_rl.train import compose_config
 
-    def _make(num_envs: int = 4, overrides: tuple[str, ...] = ()):
-        cfg = compose_config([f"num_envs={num_envs}", "device=cpu",
+    def _make(num_envs: int = 4, overrides: tuple[str, ...] = (), device: str = "cpu"):
+        cfg = compose_config([f"num_envs={num_envs}", f"device={device}",
                              f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000", *overrides])
         torch.manual_seed(0)
         return BadmintonEnv(env_config_from_hydra(cfg))

@@ -11,6 +11,11 @@ terminations, randomisation) and ``rewards/``. One control step (0.02 s):
 6. finished worlds reset themselves (fresh spawn, schedule, randomised parameters);
 7. observations: ``policy`` (actor, with history and, when the stage says so, noise) and
    ``critic`` (privileged, noise-free).
+
+The step is written as a fixed plan of torch segments and Warp launches (:meth:`_plan`). On a
+GPU with ``cuda_graph`` on (the default), the torch segments are captured as CUDA graphs at
+the third step and replayed from then on (:mod:`badminton_rl.envs.step_graph`); elsewhere
+the same segments run eagerly. Returned tensors are fresh every step in both modes.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from badminton_rl.envs.config import EnvConfig
 from badminton_rl.envs.datasets import load_or_generate
 from badminton_rl.envs.hitlog import HitLog
 from badminton_rl.envs.stage import build_stage
+from badminton_rl.envs.step_graph import StepGraphs
 from badminton_rl.math3d import quat_from_yaw
 from badminton_rl.mdp import observations as obs_mod
 from badminton_rl.mdp.randomization import DomainRandomizer
@@ -52,7 +58,11 @@ class BadmintonEnv(VecEnv):
         self.sim = BatchedSim(cfg.sim)
         self.device = self.sim.torch_device
         dev, n = self.device, self.num_envs
-        self.gen = torch.Generator(device=dev)
+        self.use_graph = bool(cfg.cuda_graph) and self.sim.is_cuda
+        if self.use_graph:  # a CUDA graph capture registers the default generator
+            self.gen = torch.cuda.default_generators[dev.index or 0]
+        else:
+            self.gen = torch.Generator(device=dev)
         self.gen.manual_seed(int(cfg.seed))
 
         self.view = RobotView(self.sim, cfg.robot)
@@ -70,12 +80,19 @@ class BadmintonEnv(VecEnv):
         self.rand = DomainRandomizer(self.sim, cfg.domain_rand, cfg.robot.base_body,
                                      self.view.dadr, enabled=self.randomize)
         self.hitlog = HitLog(n, dev)
+        if cfg.compile or self.use_graph:
+            self._tensor_sigmas()
         if cfg.compile:
             self._compile_hot_path()
 
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.prev_actions = torch.zeros_like(self.actions)
         self.joint_vel_prev = torch.zeros_like(self.actions)
+        self._act_in = torch.zeros_like(self.actions)  # the step's input (a fixed address)
+        self._joint_vel_now = torch.zeros_like(self.actions)  # carried to the next step
+        self._out: dict[str, torch.Tensor] = {}
+        self._graphs: StepGraphs | None = None
+        self._eager_steps = 0
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         max_flight = int(self.schedule.flight_steps.max().item())
         delay = round(cfg.schedule.start_delay_s[1] / self.dt)
@@ -84,9 +101,12 @@ class BadmintonEnv(VecEnv):
         self.iteration = 0
         self._steps_since_flush = 0
         self._flush_wall = time.perf_counter()
-        self._reset(torch.ones(n, dtype=torch.bool, device=dev))
-        self._state = self._read_state()
-        self._obs = self._observe(self._state, torch.ones(n, dtype=torch.bool, device=dev))
+        self._reset_begin(torch.ones(n, dtype=torch.bool, device=dev))
+        self.sim.reset_data()
+        self._seg_reset_write()
+        self.sim.forward()
+        self._seg_observe()  # finishes the reset, reads the state, observes
+        self._obs = self._collect_obs(clone=False)
 
     # ------------------------------------------------------------------ VecEnv API
     def get_observations(self) -> TensorDict:
@@ -94,15 +114,47 @@ class BadmintonEnv(VecEnv):
 
     def step(self, actions: torch.Tensor):
         self._check_actions(actions)
+        self._act_in.copy_(actions)
+        if self.use_graph and self._graphs is None and self._eager_steps >= 2:
+            self._capture()
+        if self._graphs is not None:
+            self._graphs.replay()
+        else:
+            StepGraphs.run_eager(self._plan())
+            self._eager_steps += 1
+        graphed = self._graphs is not None
+        o = self._out
+        reward, dones, time_out = (o[k].clone() if graphed else o[k]
+                                   for k in ("reward", "dones", "time_out"))
+        self._obs = self._collect_obs(clone=graphed)
+        self.hitlog.tick()
+        extras = {"time_outs": time_out, "log": self._maybe_flush()}
+        return self._obs, reward, dones, extras
+
+    # ------------------------------------------------------------------ the step's plan
+    def _plan(self) -> list[tuple[str, object]]:
+        s = self.sim
+        return [("torch", self._seg_act), ("warp", s.step), ("torch", self._seg_outcome),
+                ("warp", s.reset_data), ("torch", self._seg_reset_write), ("warp", s.forward),
+                ("torch", self._seg_observe)]
+
+    def _capture(self) -> None:
+        graphs = StepGraphs(self._plan(), self.sim._stream)
+        graphs.capture()
+        self._graphs = graphs
+
+    def _seg_act(self) -> None:
+        """Actions in, PD targets out; pushes when due."""
         self.prev_actions.copy_(self.actions)
-        self.actions.copy_(actions.clamp(-self.cfg.clip_actions, self.cfg.clip_actions))
-        self.joint_vel_prev.copy_(self._state.robot.joint_vel)
+        self.actions.copy_(self._act_in.clamp(-self.cfg.clip_actions, self.cfg.clip_actions))
+        self.joint_vel_prev.copy_(self._joint_vel_now)
         self.sim.ctrl[:, self.view.act_ids] = (self.info.default_joint_pos
                                                + self.cfg.action_scale * self.actions)
         self.rand.push(self.episode_length_buf, self.gen)
-        self.sim.step()
-        self.episode_length_buf += 1
 
+    def _seg_outcome(self) -> None:
+        """After the physics: state, rewards, hit metrics, terminations; resets staged."""
+        self.episode_length_buf += 1
         feet = self.view.feet_raw()
         self.timers.update(feet["contact"], feet["pos_w"][..., 2])
         state = self._read_state(feet)
@@ -118,11 +170,26 @@ class BadmintonEnv(VecEnv):
         dones = fell | invalid | time_out
         self.hitlog.end_episodes(dones, fell, invalid, self.rewards)
         self.step_state, self.last_fell, self.last_invalid = state, fell, invalid
-        self._reset(dones)
+        self._out.update(reward=reward, dones=dones, time_out=time_out)
+        self._reset_begin(dones)
+
+    def _seg_reset_write(self) -> None:
+        self.sim.reset_write(self._reset_mask, qpos=self._spawn)
+
+    def _seg_observe(self) -> None:
+        """After the resets: fresh episode bookkeeping, the new state and the observations."""
+        self._reset_finish(self._reset_mask)
         self._state = self._read_state()
-        self._obs = self._observe(self._state, dones)
-        extras = {"time_outs": time_out, "log": self._maybe_flush()}
-        return self._obs, reward, dones, extras
+        self._joint_vel_now.copy_(self._state.robot.joint_vel)
+        policy, critic = self._observe(self._state, self._reset_mask)
+        self._out.update(policy=policy, critic=critic)
+
+    def _collect_obs(self, clone: bool) -> TensorDict:
+        pol, cri = self._out["policy"], self._out["critic"]
+        if clone:
+            pol, cri = pol.clone(), cri.clone()
+        return TensorDict({"policy": pol, "critic": cri}, batch_size=[self.num_envs],
+                          device=self.device)
 
     # ------------------------------------------------------------------ pieces
     def _check_actions(self, actions: torch.Tensor) -> None:
@@ -161,9 +228,22 @@ class BadmintonEnv(VecEnv):
         return qpos
 
     def _reset(self, mask: torch.Tensor) -> None:
-        """Reset the masked worlds (no host sync: every piece works under the mask)."""
+        """Reset the masked worlds now, outside the step (eagerly; tests and tools)."""
+        self._reset_begin(mask)
+        self.sim.reset_data()
+        self._seg_reset_write()
+        self.sim.forward()
+        self._reset_finish(mask)
+
+    def _reset_begin(self, mask: torch.Tensor) -> None:
+        """Stage the reset of the masked worlds: new parameters and spawn (no host sync)."""
         self.rand.sample(mask, self.gen)
-        self.sim.reset(mask, qpos=self._spawn_qpos())
+        self._spawn = self._spawn_qpos()
+        self._reset_mask = mask
+        self.sim.reset_begin(mask)
+
+    def _reset_finish(self, mask: torch.Tensor) -> None:
+        """After the physics reset: fresh schedule, timers, reward sums, action buffers."""
         self.schedule.resample(mask, self.gen)
         self.timers.reset(mask)
         self.rewards.reset(mask)
@@ -171,7 +251,8 @@ class BadmintonEnv(VecEnv):
             buf.masked_fill_(mask.unsqueeze(-1), 0.0)
         self.episode_length_buf.masked_fill_(mask, 0)
 
-    def _observe(self, s: MdpState, reset_mask: torch.Tensor) -> TensorDict:
+    def _observe(self, s: MdpState, reset_mask: torch.Tensor
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
         names = self.cfg.obs.actor_terms
         terms = obs_mod.compute_terms(s, list(dict.fromkeys(names + obs_mod.HISTORY_TERMS)))
         if self.obs_noise:
@@ -183,10 +264,7 @@ class BadmintonEnv(VecEnv):
         if self.cfg.obs.variant == "prediction_free":
             shuttle = self.schedule.shuttle_history(self.episode_length_buf,
                                                     self.cfg.obs.shuttle_frames)
-        policy = self.obs.actor(terms, shuttle)
-        critic = self.obs.critic(s)
-        return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs],
-                          device=self.device)
+        return self.obs.actor(terms, shuttle), self.obs.critic(s)
 
     def _maybe_flush(self) -> dict:
         self._steps_since_flush += 1
@@ -227,16 +305,17 @@ class BadmintonEnv(VecEnv):
             "physics_dt": self.sim.cfg.dt,
         }
 
-    def _compile_hot_path(self) -> None:
-        """``torch.compile`` the reward terms and the hit metrics (``env.compile=true``).
-
-        The curriculum's sigmas become 0-d tensors updated in place, so that tightening them
-        never triggers a recompilation (a Python float would be a guard).
-        """
+    def _tensor_sigmas(self) -> None:
+        """The curriculum's sigmas as 0-d tensors updated in place: tightening them neither
+        recompiles (``compile``: a Python float would be a guard) nor needs a new capture
+        (``cuda_graph``: a float would be baked into the graph)."""
         if self.curriculum is not None and self.curriculum.term in self.rewards.term_names:
             self._sigmas = {k: torch.tensor(float(v), device=self.device)
                             for k, v in self.curriculum.sigmas().items()}
             self.rewards.set_params(self.curriculum.term, **self._sigmas)
+
+    def _compile_hot_path(self) -> None:
+        """``torch.compile`` the reward terms and the hit metrics (``env.compile=true``)."""
         self._compute_rewards = torch.compile(self.rewards.compute, dynamic=False)
         self.hitlog.record = torch.compile(self.hitlog.record, dynamic=False)
 

@@ -43,6 +43,7 @@ class EnvConfig:
     check_actions: bool = True  # NaN/shape check of the actions (one host sync per step)
     log_interval: int = 24  # steps between log flushes (the runner sets num_steps_per_env)
     compile: bool = False  # torch.compile the reward terms and hit metrics (fewer GPU kernels)
+    cuda_graph: bool = True  # on a GPU, replay the env step's torch work as CUDA graphs
     sim: SimConfig = field(default_factory=SimConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     obs: ObsConfig = field(default_factory=ObsConfig)
@@ -55,6 +56,7 @@ class EnvConfig:
 
 
 _ENV_KEYS = ("action_scale", "clip_actions", "check_actions", "log_interval", "compile",
+             "cuda_graph",
              "schedule",
              "termination", "domain_rand", "init", "dataset")
 
@@ -83,7 +85,7 @@ def env_config_from_hydra(cfg: Mapping[str, Any]) -> EnvConfig:
         stage=dict(cfg.get("stage") or {}),
         **{k: v for k, v in env.items() if k in ("action_scale", "clip_actions",
                                                    "check_actions", "log_interval",
-                                                   "compile")},
+                                                   "compile", "cuda_graph")},
     )
     for key, cls in (("schedule", ScheduleConfig), ("termination", TerminationConfig),
                      ("domain_rand", DomainRandConfig), ("init", InitConfig),

@@ -55,8 +55,13 @@ class HitLog:
     def record_terms(self, rewards) -> None:
         """Add this step's weighted per-term rewards (summed over worlds)."""
         vals = rewards.last_weighted.nan_to_num(0.0).sum(0)  # (T,)
-        self.term_sum = vals if self.term_sum is None else self.term_sum + vals
+        if self.term_sum is None:
+            self.term_sum = torch.zeros_like(vals)
+        self.term_sum += vals  # in place: a captured step keeps adding into the same buffer
         self._names_for_terms = list(rewards.term_names)
+
+    def tick(self) -> None:
+        """Count one env step (outside any CUDA graph: a replay runs no Python)."""
         self.steps += 1
 
     def end_episodes(self, dones, fell, invalid, rewards) -> None:
@@ -66,7 +71,9 @@ class HitLog:
                                     (self.hits * d).sum()])
         sums = rewards.episode_sums  # (N, T) weighted, dt-scaled
         acc = torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
-        self.reward_sum = acc if self.reward_sum is None else self.reward_sum + acc
+        if self.reward_sum is None:
+            self.reward_sum = torch.zeros_like(acc)
+        self.reward_sum += acc
         self._term_names = list(rewards.term_names)
         for buf in (self.energy, self.torque_sq, self.hits):
             buf.masked_fill_(dones, 0.0)

@@ -305,20 +305,36 @@ class BatchedSim:
         rows ``(nworld, nq)``/``(nworld, nv)`` (only masked rows are read); ``ctrl`` is set to the
         keyframe's. Derived quantities are refreshed with :meth:`forward`.
         """
+        self.reset_begin(mask)
+        self.reset_data()
+        self.reset_write(mask, qpos, qvel)
+        self.forward()
+
+    # The three pieces of :meth:`reset`, for callers that capture the torch work between the
+    # Warp launches as CUDA graphs (``BadmintonEnv`` with ``cuda_graph``): ``reset_begin`` and
+    # ``reset_write`` are torch only, ``reset_data`` and ``forward`` are Warp launches only.
+    def reset_begin(self, mask: torch.Tensor) -> None:
+        """Check and stage the reset mask (torch only)."""
         if mask.shape != (self.nworld,) or mask.dtype != torch.bool:
             raise ValueError(f"reset mask must be bool of shape ({self.nworld},), got "
                              f"{tuple(mask.shape)} {mask.dtype}")
         self._reset_mask.copy_(mask)
+
+    def reset_data(self) -> None:
+        """``mujoco_warp.reset_data`` of the staged worlds (Warp only)."""
         with wp.ScopedDevice(self.wp_device):
             if self._reset_graph is not None:
                 wp.capture_launch(self._reset_graph)
             else:
                 mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
+
+    def reset_write(self, mask: torch.Tensor, qpos: torch.Tensor | None = None,
+                    qvel: torch.Tensor | None = None) -> None:
+        """Write the start state of the masked worlds (torch only); :meth:`forward` follows."""
         m = mask.unsqueeze(-1)
         self.qpos.copy_(torch.where(m, self.home_qpos if qpos is None else qpos, self.qpos))
         self.qvel.copy_(torch.where(m, self.home_qvel if qvel is None else qvel, self.qvel))
         self.ctrl.copy_(torch.where(m, self.home_ctrl, self.ctrl))
-        self.forward()
 
     # ----------------------------------------------------------------------------- health
     def invalid_worlds(self) -> torch.Tensor:

@@ -3,6 +3,7 @@ action_scale: 0.25
 clip_actions: 100.0
 check_actions: true
 compile: false            # torch.compile reward terms and hit metrics (fewer kernels on a GPU)
+cuda_graph: true          # on a GPU: the env step's torch work replayed as CUDA graphs
 log_interval: 24          # set to agent.num_steps_per_env by the trainer
 schedule:
   num_targets: 6

@@ -1,0 +1,87 @@
+"""The env step replayed as CUDA graphs equals the eager step (GPU only), and the plan's
+pieces are what the eager step runs (CPU)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from badminton_rl.envs.step_graph import StepGraphs
+
+# deterministic spawn: the two envs start from the same state without sharing a generator
+DETERMINISTIC = ("env.init.pos_x=[-0.3,-0.3]", "env.init.pos_y=[0.1,0.1]", "env.init.yaw=[0,0]",
+                 "env.init.joint_noise=0.0")
+
+
+def test_plan_kinds_and_bad_kind():
+    with pytest.raises(ValueError, match="segment kind"):
+        StepGraphs([("python", lambda: None)], stream=None)
+    calls = []
+    StepGraphs.run_eager([("torch", lambda: calls.append(1)), ("warp", lambda: calls.append(2))])
+    assert calls == [1, 2]
+
+
+def test_cpu_env_never_captures(make_env):
+    env = make_env(2, ("stage=s2",))
+    assert not env.use_graph
+    for _ in range(4):
+        obs, *_ = env.step(torch.zeros(2, 21))
+    assert env._graphs is None and torch.isfinite(obs["policy"]).all()
+
+
+def _copy_schedule(src, dst):
+    for name in ("idx", "hit_step", "launch_step", "active", "end_step"):
+        getattr(dst.schedule, name).copy_(getattr(src.schedule, name))
+
+
+def _pair(make_env, n, extra=()):
+    over = ("stage=s2", *DETERMINISTIC, *extra)
+    eager = make_env(n, (*over, "env.cuda_graph=false"), device="cuda")
+    graph = make_env(n, (*over, "env.cuda_graph=true"), device="cuda")
+    _copy_schedule(eager, graph)
+    # the first observation was built before the copy: rebuild both from the same state
+    for e in (eager, graph):
+        e._state = e._read_state()
+        pol, cri = e._observe(e._state, torch.ones(n, dtype=torch.bool, device="cuda"))
+        e._out.update(policy=pol, critic=cri)
+        e._obs = e._collect_obs(clone=True)
+    return eager, graph
+
+
+@pytest.mark.gpu
+def test_graph_step_equals_eager_step(make_env):
+    eager, graph = _pair(make_env, 64)
+    assert graph.use_graph and not eager.use_graph
+    g = torch.Generator(device="cuda").manual_seed(0)
+    for t in range(25):
+        a = 0.3 * torch.randn(64, 21, device="cuda", generator=g)
+        oe, re, de, xe = eager.step(a)
+        og, rg, dg, xg = graph.step(a)
+        for key in ("policy", "critic"):
+            torch.testing.assert_close(og[key], oe[key], atol=2e-3, rtol=2e-3,
+                                       msg=lambda m: f"step {t}, {key}: {m}")
+        torch.testing.assert_close(rg, re, atol=1e-4, rtol=1e-3)
+        assert torch.equal(dg, de) and torch.equal(xg["time_outs"], xe["time_outs"])
+    assert graph._graphs is not None and len(graph._graphs.graphs) == 4
+    # outputs are fresh tensors: the next step does not overwrite what the runner stored
+    kept = og["policy"].clone()
+    graph.step(torch.zeros(64, 21, device="cuda"))
+    assert torch.equal(og["policy"], kept)
+
+
+@pytest.mark.gpu
+def test_graph_resets_every_world_every_step(make_env):
+    # a fall threshold above the robot: every world terminates and resets at every step
+    eager, graph = _pair(make_env, 32, ("env.termination.min_base_height=5.0",))
+    a = torch.zeros(32, 21, device="cuda")
+    for _ in range(6):
+        _, _, de, _ = eager.step(a)
+        _, _, dg, _ = graph.step(a)
+        assert dg.all() and de.all()
+        assert (graph.episode_length_buf == 0).all()
+        # spawn is deterministic: the reset physics state is the same in both
+        torch.testing.assert_close(graph.sim.qpos, eager.sim.qpos, atol=1e-5, rtol=0)
+        assert torch.isfinite(graph.get_observations()["policy"]).all()
+    assert graph._graphs is not None
+    log = graph.hitlog.flush()
+    assert log["Episode/count"] > 0 and log["Episode/falls_per_episode"] == 1.0

@@ -58,8 +58,9 @@ def test_graph_step_equals_eager_step(make_env):
         oe, re, de, xe = eager.step(a)
         og, rg, dg, xg = graph.step(a)
         for key in ("policy", "critic"):
+            where = f"step {t}, {key}"
             torch.testing.assert_close(og[key], oe[key], atol=2e-3, rtol=2e-3,
-                                       msg=lambda m: f"step {t}, {key}: {m}")
+                                       msg=lambda m, where=where: f"{where}: {m}")
         torch.testing.assert_close(rg, re, atol=1e-4, rtol=1e-3)
         assert torch.equal(dg, de) and torch.equal(xg["time_outs"], xe["time_outs"])
     assert graph._graphs is not None and len(graph._graphs.graphs) == 4

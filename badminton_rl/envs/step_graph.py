@@ -17,7 +17,7 @@ capture registers), and the same Python code path at every step.
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 

@@ -26,7 +26,10 @@ def _stats(x: torch.Tensor) -> dict[str, float]:
 @torch.inference_mode()
 def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
              progress: bool = True) -> dict[str, Any]:
-    """Step ``env`` with ``policy`` (obs tensor -> action tensor) until ``n_targets`` instants."""
+    """Step ``env`` with ``policy`` (obs tensor -> action tensor) until ``n_targets`` instants
+    have passed and every world has ended at least one episode (so that falls per episode
+    counts whole episodes), or ``max_steps``. Errors are reported on the first ``n_targets``
+    instants; energy and torque per hit over all steps and instants."""
     dev = env.device
     obs = env.get_observations()
     pos, ori, speed, speed_n = [], [], [], []
@@ -35,8 +38,9 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
     episodes = falls = invalid = 0
     steps, hits = 0, 0
     max_steps = max_steps or 50 * env.max_episode_length
+    ended = torch.zeros(env.num_envs, dtype=torch.bool, device=dev)
     t0 = time.perf_counter()
-    while hits < n_targets and steps < max_steps:
+    while (hits < n_targets or not bool(ended.all())) and steps < max_steps:
         actions = policy(obs["policy"].to(dev))
         obs, _, dones, _ = env.step(actions)
         steps += 1
@@ -52,6 +56,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
             speed_n.append(last["speed_normal"][m])
             hits += int(m.sum())
         episodes += int(dones.sum())
+        ended |= dones
         falls += int(env.last_fell.sum())
         invalid += int(env.last_invalid.sum())
         if progress and steps % 250 == 0:
@@ -69,6 +74,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         "swing_speed_mps": _stats(sp),
         "swing_speed_along_normal_mps": _stats(sn),
         "episodes_ended": episodes,
+        "worlds_with_an_ended_episode": int(ended.sum()),
         "falls": falls,
         "falls_per_episode": falls / max(episodes, 1),
         "episodes_with_fall_fraction": falls / max(episodes, 1),

@@ -1,0 +1,35 @@
+"""``badminton_rl.eval``: the hit report on a few CPU worlds (structure, counting, bad input)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from badminton_rl.eval.hits import evaluate
+
+
+class _Zero(torch.nn.Module):
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.zeros(obs.shape[0], 21)
+
+
+def test_report_counts_whole_episodes(make_env):
+    # the home PD targets alone do not hold the robot up: every world falls within ~2 s, so
+    # the run goes on until each world has ended an episode
+    env = make_env(3, ("stage=s3",))
+    rep = evaluate(env, torch.jit.script(_Zero()), n_targets=1, max_steps=400, progress=False)
+    assert rep["worlds_with_an_ended_episode"] == 3
+    assert rep["episodes_ended"] >= 3 and rep["falls"] <= rep["episodes_ended"]
+    assert 0.0 <= rep["falls_per_episode"] <= 1.0
+    assert rep["env_steps"] % 3 == 0 and rep["env_steps"] <= 400 * 3
+    assert 0.0 <= rep["success_rate"] <= 1.0
+    if rep["targets"]:
+        assert rep["position_error_m"]["mean"] >= 0.0
+        assert 0.0 <= rep["normal_error_rad"]["max"] <= torch.pi + 1e-6
+
+
+def test_missing_policy_file_is_a_clear_error(tmp_path):
+    from badminton_rl.eval.__main__ import main
+
+    with pytest.raises(SystemExit, match="policy file not found"):
+        main(["--policy", str(tmp_path / "none.pt"), "--device", "cpu"])

@@ -62,8 +62,13 @@ def main(argv: list[str] | None = None) -> dict:
                    "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(report, indent=2))
-    print(json.dumps({k: report[k] for k in ("targets", "success_rate", "falls_per_episode")},
-                     indent=None), f"-> {a.out}")
+    mean = lambda key: (report[key] or {}).get("mean", float("nan"))
+    print(f"[eval] {report['targets']} targets: success {report['success_rate']:.1%}, "
+          f"position error {mean('position_error_m'):.3f} m, normal error "
+          f"{mean('normal_error_rad'):.3f} rad, swing speed {mean('swing_speed_mps'):.2f} m/s, "
+          f"falls per episode {report['falls_per_episode']:.3f} "
+          f"({report['falls']}/{report['episodes_ended']}), energy per hit "
+          f"{report['energy_per_hit_J']:.1f} J -> {a.out}", flush=True)
     return report
 
 

@@ -188,3 +188,36 @@ def test_curriculum_config_errors_and_manager_hand_off():
     c.update(0)
     m.set_params(c.term, **c.update(10))
     assert m.params["swing"]["sigma_p"] == pytest.approx(0.1)
+
+
+def test_error_mode_follows_the_measured_hit_errors():
+    # geometric, 4 levels: sigma_p 2.0, 0.946, 0.447, 0.211, 0.1; sigma_r 8, 4.76, 2.83, 1.68, 1
+    c = SigmaCurriculum({"mode": "error", "num_levels": 4, "patience": 10, "error_ratio": 0.5})
+    assert c.update(100, pos_err=1.5, ori_err=1.0)["sigma_p"] == 2.0  # 1.5^2 > 0.5 * 2.0
+    assert c.level == 0
+    assert c.update(105, pos_err=0.5, ori_err=0.5)["sigma_p"] == 2.0  # patience not yet met
+    # 0.5^2 = 0.25 <= 0.5 * sigma_p for sigma_p >= 0.5: target level 1 (0.946), not 2 (0.447)
+    assert c.update(110, pos_err=0.5, ori_err=0.5)["sigma_p"] == pytest.approx(2.0 * 0.05 ** 0.25)
+    assert c.update(120, pos_err=0.5, ori_err=0.5)["sigma_p"] == pytest.approx(2.0 * 0.05 ** 0.25)
+    # small errors: one level per patience up to the tight end, and no further
+    for it in (130, 140, 150, 160):
+        c.update(it, pos_err=0.05, ori_err=0.1)
+    assert c.level == 4 and c.sigmas() == pytest.approx({"sigma_p": 0.1, "sigma_r": 1.0})
+    # the orientation error alone holds it back, and worse errors loosen it again, one step
+    c.update(170, pos_err=0.05, ori_err=1.2)  # 1.2 <= 0.5 * sigma_r needs sigma_r >= 2.4
+    assert c.level == 3
+    c.update(175, pos_err=0.05, ori_err=1.2)
+    assert c.level == 3  # patience
+    c.update(180, pos_err=0.05, ori_err=1.2)
+    assert c.level == 2
+    c.update(190, pos_err=None, ori_err=None)
+    assert c.level == 2  # nothing measured: unchanged
+
+
+def test_error_mode_resumes_from_an_iteration_mode_checkpoint():
+    a = SigmaCurriculum({"start": 0, "end": 100})
+    a.update(0)
+    a.update(75)
+    b = SigmaCurriculum({"mode": "error", "num_levels": 4})
+    b.load_state_dict(a.state_dict())
+    assert b.level == 3 and b.progress == pytest.approx(0.75)

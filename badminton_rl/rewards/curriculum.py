@@ -9,6 +9,13 @@ tightened as training progresses". Two modes, chosen by the stage config's ``cur
   schedule must count from the stage start, not from zero).
 * ``success``: ``t = level / num_levels``; the level steps up by one when the measured success
   rate exceeds ``threshold``, at most once every ``patience`` iterations.
+* ``error``: ``t = level / num_levels``; the level follows the measured mean hit errors: the
+  target level is the tightest one whose sigmas still satisfy ``pos_err^2 <= error_ratio *
+  sigma_p`` and ``ori_err <= error_ratio * sigma_r`` (the precision kernel stays on its
+  informative part for a typical hit: ``exp(-e^2/sigma_p)exp(-e/sigma_r) >= exp(-2 ratio)``),
+  and the level moves one step towards it at most once every ``patience`` iterations (up or
+  down). Our first S2 run (TRAINING.md) showed why: on a fixed iteration schedule the sigmas
+  reached 0.1 m^2 while the racket was still ~0.8 m off, where the kernel is ~0.002 and flat.
 
 Sigmas follow ``schedule``: ``linear`` ``a + (b - a) t`` or ``geometric`` ``a (b / a)^t``
 (uniform in log space, so the tight end gets as many iterations as the loose one).
@@ -31,7 +38,9 @@ from typing import Any
 
 from ..cfgutil import ConfigError, from_mapping
 
-__all__ = ["CurriculumCfg", "SigmaCurriculum"]
+__all__ = ["MODES", "CurriculumCfg", "SigmaCurriculum"]
+
+MODES = ("iteration", "success", "error")
 
 
 @dataclass
@@ -39,7 +48,7 @@ class CurriculumCfg:
     """The stage config's ``curriculum:`` block."""
 
     term: str = "swing"  # reward term whose parameters are scheduled
-    mode: str = "iteration"  # iteration | success
+    mode: str = "iteration"  # iteration | success | error
     schedule: str = "geometric"  # linear | geometric
     sigma_p: tuple[float, float] = (2.0, 0.1)  # (loose, tight), m^2
     sigma_r: tuple[float, float] = (8.0, 1.0)  # (loose, tight), rad
@@ -47,12 +56,12 @@ class CurriculumCfg:
     end: int = 3000  # ... and where it reaches the tight values
     threshold: float = 0.6  # success mode: success rate that earns the next level
     num_levels: int = 10  # success mode: levels from loose (0) to tight (num_levels)
-    patience: int = 50  # success mode: minimum iterations between two level steps
+    patience: int = 50  # success/error modes: minimum iterations between two level steps
+    error_ratio: float = 0.5  # error mode: e_pos^2 <= ratio * sigma_p, e_ori <= ratio * sigma_r
 
     def validate(self, where: str) -> None:
-        if self.mode not in ("iteration", "success"):
-            raise ConfigError(f"{where}.mode: {self.mode!r}; valid modes are "
-                              f"['iteration', 'success']")
+        if self.mode not in MODES:
+            raise ConfigError(f"{where}.mode: {self.mode!r}; valid modes are {list(MODES)}")
         if self.schedule not in ("linear", "geometric"):
             raise ConfigError(f"{where}.schedule: {self.schedule!r}; valid schedules are "
                               f"['linear', 'geometric']")
@@ -65,6 +74,8 @@ class CurriculumCfg:
             raise ConfigError(f"{where}: end ({self.end}) must be > start ({self.start})")
         if self.num_levels < 1 or self.patience < 0:
             raise ConfigError(f"{where}: num_levels must be >= 1 and patience >= 0")
+        if self.error_ratio <= 0.0:
+            raise ConfigError(f"{where}.error_ratio must be > 0, got {self.error_ratio}")
 
 
 class SigmaCurriculum:
@@ -91,11 +102,13 @@ class SigmaCurriculum:
         """Current values, ``{"sigma_p": m^2, "sigma_r": rad}``."""
         return {"sigma_p": self._interp(self.cfg.sigma_p), "sigma_r": self._interp(self.cfg.sigma_r)}
 
-    def update(self, iteration: int, success_rate: float | None = None) -> dict[str, float]:
+    def update(self, iteration: int, success_rate: float | None = None,
+               pos_err: float | None = None, ori_err: float | None = None) -> dict[str, float]:
         """Advance to learning iteration ``iteration`` and return the current sigmas.
 
-        ``success_rate`` (in [0, 1]) is only read in ``success`` mode, where None leaves the
-        level unchanged.
+        ``success_rate`` (in [0, 1]) is only read in ``success`` mode, the mean hit errors
+        ``pos_err`` (m) and ``ori_err`` (rad) only in ``error`` mode; None leaves the level
+        unchanged.
         """
         iteration = int(iteration)
         if self.origin is None:
@@ -106,16 +119,31 @@ class SigmaCurriculum:
             t = (iteration - self.origin - c.start) / (c.end - c.start)
             self.progress = min(max(t, 0.0), 1.0)
         else:
-            if (success_rate is not None and success_rate > c.threshold
-                    and self.level < c.num_levels and iteration - self.last_step >= c.patience):
-                self.level += 1
+            target = self.level
+            if c.mode == "success" and success_rate is not None and success_rate > c.threshold:
+                target = self.level + 1
+            elif c.mode == "error" and pos_err is not None and ori_err is not None:
+                target = self._error_level(float(pos_err), float(ori_err))
+            target = min(max(target, 0), c.num_levels)
+            if target != self.level and iteration - self.last_step >= c.patience:
+                self.level += 1 if target > self.level else -1
                 self.last_step = iteration
             self.progress = self.level / c.num_levels
         return self.sigmas()
 
-    def _interp(self, pair: tuple[float, float]) -> float:
+    def _error_level(self, pos_err: float, ori_err: float) -> int:
+        """The tightest level whose sigmas keep the typical hit on the kernel's slope."""
+        c, best = self.cfg, 0
+        for level in range(c.num_levels + 1):
+            t = level / c.num_levels
+            sp, sr = self._interp(c.sigma_p, t), self._interp(c.sigma_r, t)
+            if pos_err ** 2 <= c.error_ratio * sp and ori_err <= c.error_ratio * sr:
+                best = level
+        return best
+
+    def _interp(self, pair: tuple[float, float], t: float | None = None) -> float:
         a, b = pair
-        t = self.progress
+        t = self.progress if t is None else t
         if self.cfg.schedule == "linear":
             return a + (b - a) * t
         return a * (b / a) ** t
@@ -126,12 +154,17 @@ class SigmaCurriculum:
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore the progress. The schedule itself stays the one of this run's config (the
-        command line is the record), but a checkpoint of a different ``mode`` is refused."""
+        command line is the record), but a checkpoint of a different ``mode`` is refused, except
+        by ``error`` mode, which follows the errors from wherever it starts: it takes the
+        nearest level to the saved progress."""
         saved_mode = state["cfg"]["mode"]
-        if saved_mode != self.cfg.mode:
+        if saved_mode != self.cfg.mode and self.cfg.mode != "error":
             raise ConfigError(f"curriculum checkpoint has mode {saved_mode!r}, this config "
                               f"{self.cfg.mode!r}")
         self.origin = state["origin"]
-        self.level = int(state["level"])
         self.last_step = int(state["last_step"])
         self.progress = float(state["progress"])
+        self.level = int(state["level"])
+        if saved_mode != self.cfg.mode:
+            self.level = round(self.progress * self.cfg.num_levels)
+            self.progress = self.level / self.cfg.num_levels

@@ -11,11 +11,14 @@ name: s2
 previous: s1
 
 # SigmaCurriculum (badminton_rl/rewards/curriculum.py): sigma_p 2.0 -> 0.1 m^2, sigma_r 8.0 ->
-# 1.0 rad. mode: iteration (start/end count iterations from the start of this stage) or success
-# (threshold/num_levels/patience; the env reports the success rate).
+# 1.0 rad. mode: error (default: the level follows the measured mean hit errors, one step per
+# `patience` iterations at most, so the kernel never goes flat while the racket is still far
+# off; error_ratio/num_levels/patience), iteration (start/end count iterations from the start
+# of this stage: the paper's "gradually tightened"), or success (threshold/num_levels/patience).
+# Why error is the default: TRAINING.md, S2 run 1 (iteration 30 -> 600 tightened too early).
 curriculum:
   term: swing
-  mode: iteration
+  mode: error
   schedule: geometric
   sigma_p: [2.0, 0.1]
   sigma_r: [8.0, 1.0]
@@ -23,7 +26,8 @@ curriculum:
   end: 3000
   threshold: 0.6
   num_levels: 10
-  patience: 50
+  patience: 20
+  error_ratio: 0.5
 
 rewards:
   face_the_net: {weight: 5.0}

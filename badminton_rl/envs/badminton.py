@@ -101,6 +101,9 @@ class BadmintonEnv(VecEnv):
         self.iteration = 0
         self._steps_since_flush = 0
         self._flush_wall = time.perf_counter()
+        # non-finite actions on a GPU: worlds seen since the last log flush (no sync per step)
+        self._defer_action_check = self.sim.is_cuda
+        self._bad_actions = torch.zeros(n, dtype=torch.bool, device=dev)
         self._reset_begin(torch.ones(n, dtype=torch.bool, device=dev))
         self.sim.reset_data()
         self._seg_reset_write()
@@ -193,15 +196,30 @@ class BadmintonEnv(VecEnv):
 
     # ------------------------------------------------------------------ pieces
     def _check_actions(self, actions: torch.Tensor) -> None:
+        """The shape at once; with ``cfg.check_actions``, non-finite actions (NaN/inf).
+
+        On CPU a non-finite action raises at once, before the step. On a CUDA device that would
+        cost a host sync every step, so the check is deferred: the bad worlds are OR-ed into a
+        device mask and the ``ValueError`` (naming every world with a non-finite action since
+        the last flush) is raised at the next log flush (:meth:`_maybe_flush`, every
+        ``log_interval`` steps, which syncs anyway). The steps in between have run with those
+        actions (such a world usually goes invalid and is reset).
+        """
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), "
                              f"got {tuple(actions.shape)}")
         if self.cfg.check_actions:
             bad = ~torch.isfinite(actions).all(-1)
-            if bad.any():
-                worlds = bad.nonzero().flatten().tolist()
-                raise ValueError(f"non-finite actions in world(s) {worlds[:20]}"
-                                 f"{' ...' if len(worlds) > 20 else ''}")
+            if self._defer_action_check:
+                self._bad_actions |= bad  # checked in _maybe_flush
+            elif bad.any():
+                self._raise_bad_actions(bad)
+
+    @staticmethod
+    def _raise_bad_actions(bad: torch.Tensor) -> None:
+        worlds = bad.nonzero().flatten().tolist()
+        raise ValueError(f"non-finite actions in world(s) {worlds[:20]}"
+                         f"{' ...' if len(worlds) > 20 else ''}")
 
     def _read_state(self, feet: dict | None = None) -> MdpState:
         v = self.view
@@ -270,6 +288,11 @@ class BadmintonEnv(VecEnv):
         self._steps_since_flush += 1
         if self._steps_since_flush < self.cfg.log_interval:
             return {}
+        if self._defer_action_check and self.cfg.check_actions:
+            bad = self._bad_actions.clone()
+            self._bad_actions.zero_()
+            if bad.any():  # a host sync once per log interval (the flush below syncs anyway)
+                self._raise_bad_actions(bad)
         now = time.perf_counter()
         log = self.hitlog.flush()
         log["Perf/env_steps_per_s"] = (self._steps_since_flush * self.num_envs

@@ -4,7 +4,11 @@
   writes a checkpoint, so one command ends cleanly inside a device call;
 * atomic checkpoints (:mod:`badminton_rl.rl.checkpoint`) that also hold the env's training
   state (the S2 curriculum) and the observation sizes, and are read with ``weights_only=True``;
-* checkpoints and logs on rank 0 only.
+* checkpoints and logs on rank 0 only;
+* no host sync per env step in the rollout: the NaN check and the episode bookkeeping
+  (rsl-rl's ``check_nan`` and ``Logger.process_env_step``) accumulate on the device and are
+  read once at the end of each rollout (:mod:`badminton_rl.rl.episode_stats`), so the CPU
+  keeps queuing steps ahead of the GPU. Logged numbers are the same as rsl-rl's.
 """
 
 from __future__ import annotations
@@ -14,9 +18,9 @@ import time
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
-from rsl_rl.utils import check_nan
 
 from badminton_rl.rl.checkpoint import check_obs_sizes, load_checkpoint, save_atomic
+from badminton_rl.rl.episode_stats import EpisodeStats, NanFlags
 
 
 class BadmintonRunner(OnPolicyRunner):
@@ -28,6 +32,7 @@ class BadmintonRunner(OnPolicyRunner):
         self.stage_history: list[dict] = []  # finished stages of the checkpoint we resumed
         self._stage_start_iter = 0
         self._stage_start_seconds = 0.0
+        self.episode_stats = EpisodeStats(self.logger, self.cfg["num_steps_per_env"])
 
     def _stages(self) -> list[dict]:
         dev = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
@@ -103,8 +108,14 @@ class BadmintonRunner(OnPolicyRunner):
     # ------------------------------------------------------------------ training loop
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False,
               max_minutes: float | None = None) -> int:
-        """rsl-rl's loop plus a time budget; returns the number of iterations run."""
+        """rsl-rl's loop plus a time budget; returns the number of iterations run.
+
+        Unlike rsl-rl, a NaN from the env (``check_for_nan``) is raised at the end of the
+        rollout in which it appeared, before the returns and the update, not at its step.
+        """
         obs = self.env.get_observations().to(self.device)
+        check_nan = self.cfg.get("check_for_nan", True)
+        nan_flags = NanFlags(obs.keys(), self.device) if check_nan else None
         self.alg.train_mode()
         if self.is_distributed:
             self.alg.broadcast_parameters()
@@ -119,12 +130,16 @@ class BadmintonRunner(OnPolicyRunner):
                 for _ in range(self.cfg["num_steps_per_env"]):
                     actions = self.alg.act(obs)
                     obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
-                    if self.cfg.get("check_for_nan", True):
-                        check_nan(obs, rewards, dones)
                     obs, rewards, dones = (obs.to(self.device), rewards.to(self.device),
                                            dones.to(self.device))
+                    if nan_flags is not None:
+                        nan_flags.update(obs, rewards, dones)  # no host sync
                     self.alg.process_env_step(obs, rewards, dones, extras)
-                    self.logger.process_env_step(rewards, dones, extras, None)
+                    self.episode_stats.process_env_step(rewards, dones, extras)  # no host sync
+                # the rollout's host syncs: NaN flags, then the finished episodes
+                if nan_flags is not None:
+                    nan_flags.check(f"seen in the rollout of iteration {it}; not trained on")
+                self.episode_stats.flush()
                 collect_time = time.time() - start
                 start = time.time()
                 self.alg.compute_returns(obs)

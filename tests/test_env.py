@@ -152,3 +152,24 @@ def test_invalid_world_is_reset_and_does_not_poison_logs(env):
     log = env.hitlog.flush()
     assert all(math.isfinite(v) for v in log.values()), log
     assert log["Episode/invalid_per_episode"] > 0
+
+
+def test_error_curriculum_reads_the_flushed_hit_errors(make_env, monkeypatch):
+    env = make_env(2, ("stage=s2", "stage.curriculum.mode=error", "stage.curriculum.patience=0"))
+    assert env.curriculum.cfg.mode == "error" and env.curriculum.level == 0
+    errors = {"Hit/pos_err": 0.05, "Hit/ori_err": 0.1, "Hit/count": 4.0}
+    monkeypatch.setattr(env.hitlog, "flush", lambda: dict(errors))
+    logs = []
+    for _ in range(3 * env.cfg.log_interval):
+        log = env._maybe_flush()
+        if log:
+            logs.append(log)
+    assert len(logs) == 3 and env.curriculum.level == 3
+    sig = env.curriculum.sigmas()
+    assert logs[-1]["Curriculum/sigma_p"] == pytest.approx(sig["sigma_p"]) and sig["sigma_p"] < 2.0
+    assert float(env.rewards.params["swing"]["sigma_p"]) == pytest.approx(sig["sigma_p"])
+    # large errors: it loosens again, one level per flush here (patience 0)
+    errors.update({"Hit/pos_err": 2.0, "Hit/ori_err": 3.0})
+    for _ in range(env.cfg.log_interval):
+        env._maybe_flush()
+    assert env.curriculum.level == 2

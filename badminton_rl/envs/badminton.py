@@ -299,9 +299,12 @@ class BadmintonEnv(VecEnv):
                                        / max(now - self._flush_wall, 1e-9))
         if self.curriculum is not None:
             self.iteration += 1
-            sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"))
+            sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"),
+                                         pos_err=log.get("Hit/pos_err"),
+                                         ori_err=log.get("Hit/ori_err"))
             for k, v in sig.items():
                 log[f"Curriculum/{k}"] = float(v)
+            log["Curriculum/progress"] = float(self.curriculum.progress)
             self._set_sigmas(sig)
         self._steps_since_flush = 0
         self._flush_wall = now

@@ -40,7 +40,7 @@ class EnvConfig:
     seed: int = 1
     action_scale: float = 0.25
     clip_actions: float = 100.0
-    check_actions: bool = True  # NaN/shape check of the actions (one host sync per step)
+    check_actions: bool = True  # NaN/shape check (on a GPU the NaN part is checked at each log flush)
     log_interval: int = 24  # steps between log flushes (the runner sets num_steps_per_env)
     compile: bool = False  # torch.compile the reward terms and hit metrics (fewer GPU kernels)
     cuda_graph: bool = True  # on a GPU, replay the env step's torch work as CUDA graphs

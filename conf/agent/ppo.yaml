@@ -12,7 +12,7 @@ actor:
   activation: elu
   obs_normalization: true
   distribution_cfg:
-    class_name: rsl_rl.modules.GaussianDistribution
+    class_name: badminton_rl.rl.distributions.GaussianDistribution  # rsl-rl's, minus a host sync per sample
     init_std: 1.0
     std_type: scalar
 critic:

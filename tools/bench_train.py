@@ -7,7 +7,7 @@ For each world count:
       and the same converted to control steps/s (a / decimation);
   (b) env control steps/s with a zero policy: physics x decimation + state + rewards +
       terminations + resets + observations (``BadmintonEnv.step``);
-  (c) full PPO iterations (rsl-rl, our runner's loop without logging): collection and
+  (c) full PPO iterations (our runner's training loop, logging included): collection and
       learning time per iteration and env steps/s end to end;
 plus peak GPU memory. Ratios: (b) / (a converted), (c) / (b). Prints a table, writes JSON.
 """
@@ -50,31 +50,20 @@ def env_zero_policy(env, steps: int) -> float:
 
 
 def ppo_iterations(env, agent: dict, iters: int) -> dict:
-    from rsl_rl.runners import OnPolicyRunner
+    """The training loop itself (``BadmintonRunner.learn``, logging to a temporary folder as a
+    training run does), one warm-up iteration, then ``iters`` timed ones."""
+    import tempfile
 
-    runner = OnPolicyRunner(env, copy.deepcopy(agent), log_dir=None, device=str(env.device))
-    alg = runner.alg
-    obs = env.get_observations()
-    alg.train_mode()
-    coll, learn = [], []
-    for it in range(iters + 1):  # the first iteration warms up (allocations, autotuning)
-        _sync(env)
-        t0 = time.perf_counter()
-        with torch.inference_mode():
-            for _ in range(agent["num_steps_per_env"]):
-                actions = alg.act(obs)
-                obs, rew, dones, extras = env.step(actions)
-                alg.process_env_step(obs, rew, dones, extras)
-            alg.compute_returns(obs)
-        _sync(env)
-        t1 = time.perf_counter()
-        alg.update()
-        _sync(env)
-        t2 = time.perf_counter()
-        if it > 0:
-            coll.append(t1 - t0)
-            learn.append(t2 - t1)
-    c, lt = sum(coll) / len(coll), sum(learn) / len(learn)
+    from badminton_rl.rl.runner import BadmintonRunner
+
+    with tempfile.TemporaryDirectory() as log_dir:
+        runner = BadmintonRunner(env, copy.deepcopy(agent), log_dir=log_dir, device=str(env.device))
+        runner.learn(1)  # warm-up: allocations, autotuning, the env's graph capture
+        runner.iteration_times.clear()
+        runner.learn(iters)
+        times = list(runner.iteration_times)
+    c = sum(t[0] for t in times) / len(times)
+    lt = sum(t[1] for t in times) / len(times)
     steps = agent["num_steps_per_env"] * env.num_envs
     return {"collect_s": c, "learn_s": lt, "env_steps_per_s": steps / (c + lt),
             "collect_env_steps_per_s": steps / c}

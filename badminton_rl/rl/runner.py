@@ -27,6 +27,7 @@ class BadmintonRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu"):
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.train_seconds = 0.0  # learning-loop wall time, summed over resumed runs
+        self.iteration_times: list[tuple[float, float]] = []  # (collect s, learn s) per iteration
         self.run_config: dict = {}  # the resolved config of this run (stored in checkpoints)
         self.stage_name = "unnamed"
         self.stage_history: list[dict] = []  # finished stages of the checkpoint we resumed
@@ -152,6 +153,7 @@ class BadmintonRunner(OnPolicyRunner):
             learn_time = time.time() - start
             self.current_learning_iteration = it + 1
             self.train_seconds += collect_time + learn_time
+            self.iteration_times.append((collect_time, learn_time))
             done += 1
             self.logger.log(it=it, start_it=start_it, total_it=total_it,
                             collect_time=collect_time, learn_time=learn_time,

@@ -1,0 +1,77 @@
+"""Where the racket is at the scheduled instants, in the pelvis' yaw frame, against the target.
+
+    python tools/probe_hits.py --policy policies/target_known/policy.pt --worlds 8 --steps 330
+
+A diagnostic for "why does it not hit": for every scheduled instant it records target and
+racket centre relative to the pelvis, rotated by the pelvis yaw (x forward, y left, z up), and
+prints their means and spreads. A racket whose position barely varies while the targets do
+means the arm ignores the target; a constant height gap shows an arm that does not reach the
+hitting plane. Stage s2's conditions by default (no randomisation); held-out targets (seed 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import torch
+
+
+def _yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    return torch.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]], dim=-1)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--worlds", type=int, default=8)
+    ap.add_argument("--steps", type=int, default=330)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--stage", default="s2")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
+    a = ap.parse_args(argv)
+
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.train import compose_config
+
+    cfg = compose_config([f"stage={a.stage}", f"num_envs={a.worlds}", f"device={a.device}",
+                          "env.dataset.seed=1", "env.dataset.path=data/targets_seed1_n2000000.pt",
+                          *a.overrides])
+    env = BadmintonEnv(env_config_from_hydra(cfg))
+    policy = torch.jit.load(a.policy, map_location=env.device).eval()
+    tgt, rkt = [], []
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(a.steps):
+            obs, *_ = env.step(policy(obs["policy"]))
+            s = env.step_state
+            m = s.target.hit_now
+            base, yaw = s.robot.base_pos_w[m], s.robot.base_yaw[m].reshape(-1)
+            tgt.append(_yaw_frame(s.target.pos_w[m] - base, yaw))
+            rkt.append(_yaw_frame(s.racket.pos_w[m] - base, yaw))
+    t, r = torch.cat(tgt).cpu(), torch.cat(rkt).cpu()
+    if len(t) == 0:
+        raise SystemExit(f"no scheduled instant in {a.steps} steps: run longer (--steps)")
+    err = (r - t).norm(dim=-1)
+    rep = {"instants": len(t),
+           "target_minus_pelvis_mean_m": t.mean(0).tolist(), "target_minus_pelvis_std_m": t.std(0).tolist(),
+           "racket_minus_pelvis_mean_m": r.mean(0).tolist(), "racket_minus_pelvis_std_m": r.std(0).tolist(),
+           "position_error_mean_m": err.mean().item(),
+           "racket_target_correlation_xyz": [torch.corrcoef(torch.stack([t[:, k], r[:, k]]))[0, 1].item()
+                                             for k in range(3)]}
+    fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
+    print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
+    print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "
+          f"std {fmt(rep['target_minus_pelvis_std_m'])}")
+    print(f"  racket - pelvis: mean {fmt(rep['racket_minus_pelvis_mean_m'])}  "
+          f"std {fmt(rep['racket_minus_pelvis_std_m'])}")
+    print(f"  position error mean {rep['position_error_mean_m']:.3f} m; racket-target correlation "
+          f"per axis {fmt(rep['racket_target_correlation_xyz'])}")
+    print(json.dumps(rep))
+    return rep
+
+
+if __name__ == "__main__":
+    main()

@@ -156,3 +156,22 @@ def test_obs_size_mismatch_refused(s1_run, small_dataset_path):
 def test_no_stray_temp_files(s1_run):
     out, _ = s1_run
     assert not glob.glob(str(out / ".*.tmp"))
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("stage", ["s2", "s3"])
+def test_training_on_a_gpu_with_graphs_and_the_sync_free_loop(tmp_path, small_dataset_path, stage):
+    """The GPU path end to end: captured env step, on-device NaN flags and episode stats, our
+    Gaussian; S3 adds randomisation, pushes and observation noise (random numbers in graphs)."""
+    from badminton_rl.train import run
+
+    cfg = compose_train([f"stage={stage}", "num_envs=256", "device=cuda", "max_iterations=3",
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000"])
+    summary = run(cfg, str(tmp_path))
+    assert summary["iteration"] == 3
+    data = load_checkpoint(tmp_path / "model_last.pt")
+    for v in data["actor_state_dict"].values():
+        assert torch.isfinite(v).all()
+    tags = _tags(tmp_path)
+    # a fresh policy falls within the 72 steps, so finished episodes reach the logger's buffers
+    assert {"Perf/env_steps_per_s", "Train/mean_reward", "Episode/falls_per_episode"} <= tags

@@ -101,3 +101,64 @@ def test_graph_resets_every_world_every_step(make_env):
     assert graph._graphs is not None
     log = graph.hitlog.flush()
     assert log["Episode/count"] > 0 and log["Episode/falls_per_episode"] == 1.0
+
+
+# --- graph safety on the CPU: EmulatedGraphs replays recorded ops as a CUDA graph would -------
+
+def test_emulator_catches_a_rebound_buffer_and_a_host_sync():
+    from badminton_rl.envs.step_graph import EmulatedGraphs, GraphSafetyError
+
+    class Box:
+        def __init__(self):
+            self.inplace = torch.zeros(3)
+            self.rebound = torch.zeros(3)
+
+        def seg(self):
+            self.inplace += 1.0  # graph-safe
+            self.rebound = self.rebound + 1.0  # stale in a graph: the input is the first tensor
+
+    b = Box()
+    g = EmulatedGraphs([("torch", b.seg)], stream=None)
+    g.capture_and_run()
+    for _ in range(3):
+        g.replay()
+    assert b.inplace.tolist() == [4.0] * 3
+    assert b.rebound.tolist() == [1.0] * 3  # what a CUDA graph would give, not 4
+
+    x = torch.ones(2)
+    with pytest.raises(GraphSafetyError, match="cannot replay"):
+        EmulatedGraphs([("torch", lambda: x.sum().item())], stream=None).capture_and_run()
+    with pytest.raises(GraphSafetyError):
+        EmulatedGraphs([("torch", lambda: x.nonzero())], stream=None).capture_and_run()
+
+
+def _emulated(env):
+    from badminton_rl.envs.step_graph import EmulatedGraphs
+
+    env.use_graph = True
+    env._graph_cls = EmulatedGraphs
+    return env
+
+
+@pytest.mark.parametrize("extra", [(), ("env.termination.min_base_height=5.0",)],
+                         ids=["random-actions", "reset-every-step"])
+def test_env_step_is_graph_safe_on_cpu(make_env, extra):
+    # stage s3: randomisation, pushes and observation noise on, i.e. every random draw of a step
+    over = ("stage=s3", "env.domain_rand.push_interval_s=0.1", *extra)
+    eager, graph = make_env(3, over), _emulated(make_env(3, over))
+    g = torch.Generator().manual_seed(0)
+    for t in range(30):
+        a = 0.5 * torch.randn(3, 21, generator=g)
+        oe, re, de, xe = eager.step(a)
+        og, rg, dg, xg = graph.step(a)
+        for key in ("policy", "critic"):
+            torch.testing.assert_close(og[key], oe[key], atol=1e-5, rtol=1e-5,
+                                       msg=lambda m, t=t, key=key: f"step {t} {key}: {m}")
+        torch.testing.assert_close(rg, re, atol=1e-5, rtol=1e-5)
+        assert torch.equal(dg, de) and torch.equal(xg["time_outs"], xe["time_outs"])
+        torch.testing.assert_close(graph.sim.qpos, eager.sim.qpos, atol=1e-6, rtol=0)
+    assert graph._graphs is not None and len(graph._graphs.graphs) == 4
+    le, lg = eager.hitlog.flush(), graph.hitlog.flush()
+    assert le.keys() == lg.keys()
+    for k in le:
+        assert lg[k] == pytest.approx(le[k], rel=1e-5, abs=1e-6), k

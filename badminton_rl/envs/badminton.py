@@ -92,6 +92,7 @@ class BadmintonEnv(VecEnv):
         self._joint_vel_now = torch.zeros_like(self.actions)  # carried to the next step
         self._out: dict[str, torch.Tensor] = {}
         self._graphs: StepGraphs | None = None
+        self._graph_cls = StepGraphs  # EmulatedGraphs checks graph safety on any device (tests)
         self._eager_steps = 0
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         max_flight = int(self.schedule.flight_steps.max().item())
@@ -119,8 +120,9 @@ class BadmintonEnv(VecEnv):
         self._check_actions(actions)
         self._act_in.copy_(actions)
         if self.use_graph and self._graphs is None and self._eager_steps >= 2:
-            self._capture()
-        if self._graphs is not None:
+            self._graphs = self._graph_cls(self._plan(), getattr(self.sim, "_stream", None))
+            self._graphs.capture_and_run()
+        elif self._graphs is not None:
             self._graphs.replay()
         else:
             StepGraphs.run_eager(self._plan())
@@ -140,11 +142,6 @@ class BadmintonEnv(VecEnv):
         return [("torch", self._seg_act), ("warp", s.step), ("torch", self._seg_outcome),
                 ("warp", s.reset_data), ("torch", self._seg_reset_write), ("warp", s.forward),
                 ("torch", self._seg_observe)]
-
-    def _capture(self) -> None:
-        graphs = StepGraphs(self._plan(), self.sim._stream)
-        graphs.capture()
-        self._graphs = graphs
 
     def _seg_act(self) -> None:
         """Actions in, PD targets out; pushes when due."""

@@ -50,6 +50,11 @@ class StepGraphs:
             seq.append(g.replay)
         self._replay = seq
 
+    def capture_and_run(self) -> None:
+        """Capture, then run the step once (the step in which the capture happens)."""
+        self.capture()
+        self.replay()
+
     def replay(self) -> None:
         for fn in self._replay:
             fn()
@@ -58,3 +63,80 @@ class StepGraphs:
     def run_eager(plan: Sequence[Segment]) -> None:
         for _, fn in plan:
             fn()
+
+
+# ------------------------------------------------------------------------------- CPU emulation
+# Ops whose result the host would have to read (a sync, not capturable) or whose output shape
+# depends on data (not capturable), and tensors made from Python data other than 0-d scalars (on
+# a GPU an H2D copy from pageable memory, not capturable either, and frozen at capture if it were).
+_NOT_CAPTURABLE = ("_local_scalar_dense", "item", "is_nonzero", "nonzero", "masked_select",
+                   "unique", "_unique", "_unique2", "lift_fresh", "lift_fresh_copy")
+
+
+class GraphSafetyError(RuntimeError):
+    """A captured segment does what a CUDA graph cannot replay."""
+
+
+class EmulatedGraphs(StepGraphs):
+    """What :class:`StepGraphs` does to the env step, on any device (tests on the CPU).
+
+    A CUDA graph replays the recorded kernels on the recorded memory and runs no Python. This
+    records every torch operator of each torch segment (``TorchDispatchMode``) during one real
+    step, and each replay re-executes exactly those operators on exactly those tensors, writing
+    each result into the tensor recorded for it; the Warp segments are called as usual. So a
+    segment that keeps Python-side state, rebinds a carried buffer instead of updating it in
+    place, or changes its path from step to step, goes stale here as it would on a GPU, and an
+    operator that needs the host (``.item()``, ``nonzero``, a tensor from Python data) raises
+    :class:`GraphSafetyError` at the recording.
+    """
+
+    def capture(self) -> None:
+        raise RuntimeError("EmulatedGraphs records while running: call capture_and_run()")
+
+    def capture_and_run(self) -> None:
+        from torch.utils._python_dispatch import TorchDispatchMode
+
+        tapes: list[list] = []
+
+        class _Record(TorchDispatchMode):
+            def __init__(self, tape):
+                super().__init__()
+                self.tape = tape
+
+            def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+                kwargs = kwargs or {}
+                name = func.__name__.split(".")[0]
+                # a Python scalar written into a tensor (x[:, 2] = -1.0) is a 0-d constant: a
+                # capture bakes it in, and so does the replay here (it re-reads the recorded one)
+                scalar = name.startswith("lift_fresh") and args[0].dim() == 0
+                if name in _NOT_CAPTURABLE and not scalar:
+                    raise GraphSafetyError(
+                        f"torch op {func} in a captured segment: a CUDA graph cannot replay it "
+                        "(it needs the host, or its output shape depends on the data)")
+                out = func(*args, **kwargs)
+                self.tape.append((func, args, kwargs, out))
+                return out
+
+        seq = []
+        for kind, fn in self.plan:
+            if kind == "warp":
+                fn()
+                seq.append(fn)
+                continue
+            tape: list = []
+            with _Record(tape):
+                fn()
+            tapes.append(tape)
+            seq.append(lambda tape=tape: _replay_tape(tape))
+        self._replay = seq
+        self.graphs = tapes
+
+
+def _replay_tape(tape: list) -> None:
+    from torch.utils._pytree import tree_leaves
+
+    for func, args, kwargs, out in tape:
+        new = func(*args, **kwargs)
+        for old_t, new_t in zip(tree_leaves(out), tree_leaves(new)):
+            if isinstance(old_t, torch.Tensor) and old_t is not new_t:
+                old_t.copy_(new_t)

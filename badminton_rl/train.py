@@ -41,6 +41,14 @@ def agent_cfg(cfg: DictConfig) -> dict:
     return agent
 
 
+def apply_backend_flags(cfg: DictConfig) -> None:
+    """Process-wide torch switches from the config (``tf32``: TF32 matmuls on NVIDIA GPUs for
+    the policy/critic MLPs and the PPO update; off by default, see BENCHMARKS.md)."""
+    tf32 = bool(cfg.get("tf32", False))
+    torch.backends.cuda.matmul.allow_tf32 = tf32
+    torch.backends.cudnn.allow_tf32 = tf32
+
+
 def run(cfg: DictConfig, log_dir: str | None) -> dict:
     """Build env + runner from a composed config, train, return a summary."""
     from badminton_rl.envs.badminton import BadmintonEnv
@@ -58,6 +66,7 @@ def run(cfg: DictConfig, log_dir: str | None) -> dict:
         if rank != 0:
             log_dir = None  # logs and checkpoints on rank 0 only
     torch.manual_seed(env_cfg.seed)
+    apply_backend_flags(cfg)
     env = BadmintonEnv(env_cfg)
     runner = BadmintonRunner(env, agent_cfg(cfg), log_dir=log_dir, device=str(env.device))
     runner.run_config = to_plain(cfg)

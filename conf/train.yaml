@@ -18,6 +18,7 @@ resume: null          # path of a checkpoint to continue from (weights, optimize
 resume_reset_optimizer: false  # start a new stage with fresh optimizer state
 run_name: ${stage.name}
 save_interval: 50     # iterations between checkpoints (plus one at the end)
+tf32: false           # TF32 matmuls on NVIDIA GPUs (MLPs, PPO update): faster, ~1e-3 relative matmul error
 
 hydra:
   run:

@@ -175,3 +175,15 @@ def test_training_on_a_gpu_with_graphs_and_the_sync_free_loop(tmp_path, small_da
     tags = _tags(tmp_path)
     # a fresh policy falls within the 72 steps, so finished episodes reach the logger's buffers
     assert {"Perf/env_steps_per_s", "Train/mean_reward", "Episode/falls_per_episode"} <= tags
+
+
+def test_tf32_switch_follows_the_config():
+    from badminton_rl.train import apply_backend_flags
+
+    try:
+        apply_backend_flags(compose_train(["tf32=true"]))
+        assert torch.backends.cuda.matmul.allow_tf32 and torch.backends.cudnn.allow_tf32
+        apply_backend_flags(compose_train([]))
+        assert not torch.backends.cuda.matmul.allow_tf32
+    finally:
+        torch.backends.cuda.matmul.allow_tf32 = False

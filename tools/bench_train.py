@@ -83,11 +83,12 @@ def main() -> None:
 
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
-    from badminton_rl.train import agent_cfg, compose_config
+    from badminton_rl.train import agent_cfg, apply_backend_flags, compose_config
 
     rows = []
     for n in a.nworld:
         cfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides))
+        apply_backend_flags(cfg)
         if torch.cuda.is_available():
             torch.cuda.reset_peak_memory_stats()
         t0 = time.perf_counter()

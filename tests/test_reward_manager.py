@@ -218,6 +218,15 @@ def test_error_mode_resumes_from_an_iteration_mode_checkpoint():
     a = SigmaCurriculum({"start": 0, "end": 100})
     a.update(0)
     a.update(75)
-    b = SigmaCurriculum({"mode": "error", "num_levels": 4})
+    b = SigmaCurriculum({"mode": "error", "num_levels": 4, "patience": 50})
     b.load_state_dict(a.state_dict())
     assert b.level == 3 and b.progress == pytest.approx(0.75)
+    b.update(76, pos_err=None, ori_err=None)
+    assert b.level == 3  # nothing measured yet
+    # the first measurement moves it straight to the level the errors call for (0.8 m: level 0)
+    assert b.update(77, pos_err=0.8, ori_err=1.0) == {"sigma_p": 2.0, "sigma_r": 8.0}
+    assert b.level == 0
+    b.update(78, pos_err=0.05, ori_err=0.1)
+    assert b.level == 0  # from then on one step per patience
+    b.update(127, pos_err=0.05, ori_err=0.1)
+    assert b.level == 1

@@ -87,6 +87,7 @@ class SigmaCurriculum:
         self.level = 0  # success mode
         self.last_step = 0  # success mode: iteration of the last level change
         self.progress = 0.0  # t in [0, 1]
+        self._jump = False  # error mode after a resume from another mode: first measurement sets
 
     @classmethod
     def from_stage(cls, stage_cfg: Mapping[str, Any]) -> SigmaCurriculum | None:
@@ -124,6 +125,8 @@ class SigmaCurriculum:
                 target = self.level + 1
             elif c.mode == "error" and pos_err is not None and ori_err is not None:
                 target = self._error_level(float(pos_err), float(ori_err))
+                if self._jump:  # the saved level came from another mode: take the measured one
+                    self.level, self.last_step, self._jump = target, iteration, False
             target = min(max(target, 0), c.num_levels)
             if target != self.level and iteration - self.last_step >= c.patience:
                 self.level += 1 if target > self.level else -1
@@ -156,7 +159,8 @@ class SigmaCurriculum:
         """Restore the progress. The schedule itself stays the one of this run's config (the
         command line is the record), but a checkpoint of a different ``mode`` is refused, except
         by ``error`` mode, which follows the errors from wherever it starts: it takes the
-        nearest level to the saved progress."""
+        nearest level to the saved progress, then, at its first error measurement, the level
+        that the measured errors call for (no patience for that first move)."""
         saved_mode = state["cfg"]["mode"]
         if saved_mode != self.cfg.mode and self.cfg.mode != "error":
             raise ConfigError(f"curriculum checkpoint has mode {saved_mode!r}, this config "
@@ -168,3 +172,4 @@ class SigmaCurriculum:
         if saved_mode != self.cfg.mode:
             self.level = round(self.progress * self.cfg.num_levels)
             self.progress = self.level / self.cfg.num_levels
+            self._jump = True

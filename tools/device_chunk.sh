@@ -3,7 +3,7 @@
 #
 #   bash tools/device_chunk.sh STAGE MINUTES [RESUME] [extra hydra overrides...]
 #
-# Runs `python -m badminton_rl.train stage=STAGE` with 4096 worlds for MINUTES of wall time
+# Runs `python -m badminton_rl.train stage=STAGE` with 4096 worlds (NUM_ENVS=... to change) for MINUTES of wall time
 # (max_minutes ends it cleanly with a checkpoint), resuming from RESUME if given (a path in the
 # working tree, e.g. checkpoints/s1_it388_h200.pt, or a run folder left in /tmp/runs by an
 # earlier call on the same warm machine). The checkpoint, the tensorboard events and the log are
@@ -15,7 +15,7 @@ shift $(( $# >= 3 ? 3 : $# ))
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
 run=/tmp/runs/${stage}_$(date +%H%M%S)
-args=(stage="$stage" num_envs=4096 device=cuda max_iterations=100000 max_minutes="$minutes"
+args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device=cuda max_iterations=100000 max_minutes="$minutes"
       save_interval=100 hydra.run.dir="$run")
 [[ -n $resume ]] && args+=(resume="$resume")
 python -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.log" 2>&1 || {

@@ -124,3 +124,16 @@ def test_kinds_and_groups():
     for name in ("swing", "y_align", "hold"):
         assert get_term(name).kind == "reward" and get_term(name).group == "hit"
     assert set(get_term("swing").params) == {"sigma_p", "sigma_r", "sigma_v"}
+
+
+def test_hold_and_y_align_after_an_instant_read_time_since_hit():
+    # just after a hit the next target is already active (time_to_hit > 1 s): the follow-through
+    # is read from time_since_hit, so hold stays off and y_align on for that window
+    s = MdpState.zeros(3)
+    ids = s.info.arm_joint_ids
+    s.robot.joint_pos[:, ids[0]] = 0.5
+    s.target.targets_left[:] = 3
+    s.target.time_to_hit[:] = 1.2
+    s.target.time_since_hit[:] = torch.tensor([0.02, 0.25, 0.5])
+    approx(hit.hold(s, min_time_to_hit=1.0, follow_through=0.3), [0.0, 0.0, -0.25])
+    approx(hit.y_align(s, window_before=0.5, window_after=0.2), [1.0, 0.0, 0.0])

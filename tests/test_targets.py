@@ -8,11 +8,17 @@ from badminton_rl.mdp.targets import ScheduleConfig, TargetSchedule
 from badminton_rl.shuttle.dataset import TargetDataset
 
 
+def _schedule(path, n: int, seed: int, dt: float = 0.02) -> TargetSchedule:
+    """Six targets, 1 s recovery, a fresh schedule for every world."""
+    sch = TargetSchedule(TargetDataset.load(path), n, dt,
+                         ScheduleConfig(num_targets=6, recovery_s=1.0), "cpu")
+    sch.resample(torch.ones(n, dtype=torch.bool), torch.Generator().manual_seed(seed))
+    return sch
+
+
 def test_targets_advance_six_times_per_episode(small_dataset_path):
-    ds = TargetDataset.load(small_dataset_path)
     n, dt = 8, 0.02
-    sch = TargetSchedule(ds, n, dt, ScheduleConfig(num_targets=6, recovery_s=1.0), "cpu")
-    sch.resample(torch.ones(n, dtype=torch.bool), torch.Generator().manual_seed(0))
+    sch = _schedule(small_dataset_path, n, seed=0, dt=dt)
     step = torch.zeros(n, dtype=torch.long)
     hits = torch.zeros(n, dtype=torch.long)
     seen_targets = [set() for _ in range(n)]
@@ -54,3 +60,21 @@ def test_target_state_matches_dataset(small_dataset_path):
     assert torch.equal(st.quat_w, ds.hit_quat[k0])
     assert torch.equal(st.targets_left, torch.full((3,), 6))
     assert torch.allclose(st.time_to_hit, sch.hit_step[:, 0].float() * 0.02)
+
+
+def test_time_since_hit_counts_from_the_previous_instant(small_dataset_path):
+    from badminton_rl.mdp.state import NO_PREVIOUS_HIT_S
+
+    n, dt = 4, 0.02
+    sch = _schedule(small_dataset_path, n, seed=1, dt=dt)
+    step = torch.zeros(n, dtype=torch.long)
+    first = sch.hit_step[:, 0].clone()
+    for _ in range(int(first.max()) + 3):
+        step += 1
+        st = sch.state(step)
+        before_first = step <= first
+        assert (st.time_since_hit[before_first] == NO_PREVIOUS_HIT_S).all()
+        after = ~before_first
+        expect = (step - first).float() * dt
+        torch.testing.assert_close(st.time_since_hit[after], expect[after])
+        sch.advance(st.hit_now)

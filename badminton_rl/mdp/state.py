@@ -81,6 +81,9 @@ class RacketState:
     lin_vel_w: torch.Tensor  # (N, 3)
 
 
+NO_PREVIOUS_HIT_S = 1.0e3  # TargetState.time_since_hit before the episode's first instant
+
+
 @dataclass
 class TargetState:
     pos_w: torch.Tensor  # (N, 3) active hit target (racket centre at the instant)
@@ -91,6 +94,9 @@ class TargetState:
     next_pos_w: torch.Tensor  # (N, 3) the target after the active one (critic only)
     next_quat_w: torch.Tensor  # (N, 4)
     next_time_to_hit: torch.Tensor  # (N,) s
+    # (N,) s since the previous scheduled instant of this episode (NO_PREVIOUS_HIT_S before the
+    # first): the active target switches at an instant, so "just after a hit" is read here
+    time_since_hit: torch.Tensor = field(default=None)
 
 
 @dataclass
@@ -131,7 +137,8 @@ class MdpState:
         target = TargetState(z(n, 3), quat.clone(), z(n),
                              torch.zeros(n, dtype=torch.bool, device=device),
                              torch.zeros(n, dtype=torch.long, device=device),
-                             z(n, 3), quat.clone(), z(n))
+                             z(n, 3), quat.clone(), z(n),
+                             torch.full((n,), NO_PREVIOUS_HIT_S, device=device))
         return MdpState(info, robot, feet, racket, target, z(n))
 
 

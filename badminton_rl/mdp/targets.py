@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import torch
 
-from badminton_rl.mdp.state import TargetState
+from badminton_rl.mdp.state import NO_PREVIOUS_HIT_S, TargetState
 from badminton_rl.shuttle.dataset import TargetDataset
 
 REQUIRED_FIELDS = ("hit_pos", "hit_quat", "hit_time")
@@ -91,6 +91,8 @@ class TargetSchedule:
         hit_step = self.hit_step[self._arange, k]
         next_hit = self.hit_step[self._arange, k_next]
         has_next = k + 1 < self.k_max
+        prev_hit = self.hit_step[self._arange, (k - 1).clamp_min(0)]
+        since = torch.where(k > 0, (step - prev_hit).float() * self.dt, NO_PREVIOUS_HIT_S)
         return TargetState(
             pos_w=self._gather(self.ds.hit_pos, k),
             quat_w=self._gather(self.ds.hit_quat, k),
@@ -100,6 +102,7 @@ class TargetSchedule:
             next_pos_w=self._gather(self.ds.hit_pos, k_next),
             next_quat_w=self._gather(self.ds.hit_quat, k_next),
             next_time_to_hit=torch.where(has_next, (next_hit - step).float() * self.dt, 0.0),
+            time_since_hit=since,
         )
 
     def advance(self, hit_now: torch.Tensor) -> None:

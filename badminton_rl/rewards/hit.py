@@ -84,11 +84,15 @@ def y_align(s: MdpState, *, window_before: float = 0.5, window_after: float = 0.
     strike and the follow-through, which is the motion it is meant to shape (the paper: "a
     human-like backswing and forward swing"); 0 elsewhere so it does not fix the racket pose
     between hits. ``window_before: .inf`` makes it always active. Range [0, 1].
+    "After" an instant is read from ``time_since_hit`` (the active target switches to the next
+    one at the instant, so ``time_to_hit`` is only negative after the episode's last one).
     """
     y = quat_axis(s.racket.quat_w, 1)
     r = torch.square(y[:, 1])
     t = s.target.time_to_hit
-    active = (s.target.targets_left > 0) & (t <= window_before) & (t >= -window_after)
+    before = (t <= window_before) & (t >= -window_after)
+    after = s.target.time_since_hit <= window_after
+    active = (s.target.targets_left > 0) & (before | after)
     return torch.where(active, r, torch.zeros_like(r))
 
 
@@ -103,12 +107,16 @@ def hold(s: MdpState, *, min_time_to_hit: float = 1.0, follow_through: float = 0
 
     Arm joints are ``RobotInfo.arm_joint_ids``, the pose ``RobotInfo.hold_joint_pos``. Active
     when no target is left, when the next instant is more than ``min_time_to_hit`` (s) ahead,
-    or more than ``follow_through`` (s) past: the paper wants it for stability "when no shuttle
-    is launched", and it must not fight the backswing. 0 at the hold pose and when inactive.
+    or more than ``follow_through`` (s) past the previous one (``time_since_hit``; or past the
+    episode's last, ``time_to_hit < -follow_through``): the paper wants it for stability "when no
+    shuttle is launched", and it must fight neither the backswing nor the follow-through. 0 at
+    the hold pose and when inactive.
     """
     ids = s.info.arm_joint_ids
     err = s.robot.joint_pos[:, ids] - s.info.hold_joint_pos[ids]
     r = -torch.sum(torch.square(err), dim=1)
     t = s.target.time_to_hit
-    active = (s.target.targets_left <= 0) | (t > min_time_to_hit) | (t < -follow_through)
+    follow = s.target.time_since_hit < follow_through
+    active = ((s.target.targets_left <= 0) | ((t > min_time_to_hit) & ~follow)
+              | (t < -follow_through))
     return torch.where(active, r, torch.zeros_like(r))

@@ -16,10 +16,12 @@ import json
 
 import torch
 
+from badminton_rl.math3d import quat_apply_inverse, quat_from_yaw
+
 
 def _yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-    c, s = torch.cos(yaw), torch.sin(yaw)
-    return torch.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]], dim=-1)
+    """World vectors ``(M, 3)`` in the frame turned by ``yaw`` about z."""
+    return quat_apply_inverse(quat_from_yaw(yaw), v)
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -74,12 +74,14 @@ class BadmintonEnv(VecEnv):
                                        need_flights=cfg.obs.variant == "prediction_free")
         self.timers = FeetTimers(n, 2, self.dt, dev)
         self.obs = obs_mod.ObservationBuilder(cfg.obs, n, dev)
+        # terms computed per step: the actor's and the history frame's, each once
+        self._obs_terms = list(dict.fromkeys(cfg.obs.actor_terms + obs_mod.HISTORY_TERMS))
         self.rewards, self.curriculum = build_stage(stage, n, dev, self.dt)
         self._compute_rewards = self.rewards.compute
         self._sigmas: dict[str, torch.Tensor] = {}
         self.rand = DomainRandomizer(self.sim, cfg.domain_rand, cfg.robot.base_body,
                                      self.view.dadr, enabled=self.randomize)
-        self.hitlog = HitLog(n, dev)
+        self.hitlog = HitLog(n, dev, self.rewards.term_names)
         if cfg.compile or self.use_graph:
             self._tensor_sigmas()
         if cfg.compile:
@@ -106,9 +108,7 @@ class BadmintonEnv(VecEnv):
         self._defer_action_check = self.sim.is_cuda
         self._bad_actions = torch.zeros(n, dtype=torch.bool, device=dev)
         self._reset_begin(torch.ones(n, dtype=torch.bool, device=dev))
-        self.sim.reset_data()
-        self._seg_reset_write()
-        self.sim.forward()
+        self._reset_physics()
         self._seg_observe()  # finishes the reset, reads the state, observes
         self._obs = self._collect_obs(clone=False)
 
@@ -245,10 +245,15 @@ class BadmintonEnv(VecEnv):
     def _reset(self, mask: torch.Tensor) -> None:
         """Reset the masked worlds now, outside the step (eagerly; tests and tools)."""
         self._reset_begin(mask)
+        self._reset_physics()
+        self._reset_finish(mask)
+
+    def _reset_physics(self) -> None:
+        """The staged worlds' physics reset, outside the step (the plan has these pieces as
+        separate segments, so that a capture keeps the Warp launches out of torch graphs)."""
         self.sim.reset_data()
         self._seg_reset_write()
         self.sim.forward()
-        self._reset_finish(mask)
 
     def _reset_begin(self, mask: torch.Tensor) -> None:
         """Stage the reset of the masked worlds: new parameters and spawn (no host sync)."""
@@ -268,8 +273,7 @@ class BadmintonEnv(VecEnv):
 
     def _observe(self, s: MdpState, reset_mask: torch.Tensor
                  ) -> tuple[torch.Tensor, torch.Tensor]:
-        names = self.cfg.obs.actor_terms
-        terms = obs_mod.compute_terms(s, list(dict.fromkeys(names + obs_mod.HISTORY_TERMS)))
+        terms = obs_mod.compute_terms(s, self._obs_terms)
         if self.obs_noise:
             terms = obs_mod.add_noise(terms, self.cfg.obs.noise, self.gen)
         frame = self.obs.frame(terms)

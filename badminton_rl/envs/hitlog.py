@@ -24,17 +24,20 @@ def hit_errors(s: MdpState) -> dict[str, torch.Tensor]:
 
 
 class HitLog:
-    def __init__(self, num_envs: int, device, pos_tol: float = 0.10, ori_tol: float = 0.2):
+    def __init__(self, num_envs: int, device, term_names: list[str] | tuple[str, ...] = (),
+                 pos_tol: float = 0.10, ori_tol: float = 0.2):
         self.pos_tol, self.ori_tol = pos_tol, ori_tol
+        self.term_names = list(term_names)  # the reward manager's, in its column order
         self.hit_sum = torch.zeros(len(HIT_KEYS), device=device)
         self.hit_count = torch.zeros((), device=device)
         self.ep_sum = torch.zeros(len(EP_KEYS), device=device)
-        self.reward_sum: torch.Tensor | None = None
+        # per-term weighted reward of the finished episodes, and of every step (summed over worlds)
+        self.reward_sum = torch.zeros(len(self.term_names), device=device)
+        self.term_sum = torch.zeros(len(self.term_names), device=device)
         self.energy = torch.zeros(num_envs, device=device)  # J this episode
         self.torque_sq = torch.zeros(num_envs, device=device)  # sum of tau^2 dt this episode
         self.hits = torch.zeros(num_envs, device=device)  # scheduled instants this episode
         self.last: dict[str, torch.Tensor] = {}
-        self.term_sum: torch.Tensor | None = None  # per-term reward summed over worlds and steps
         self.steps = 0
 
     def record(self, s: MdpState, dt: float) -> None:
@@ -54,11 +57,8 @@ class HitLog:
 
     def record_terms(self, rewards) -> None:
         """Add this step's weighted per-term rewards (summed over worlds)."""
-        vals = rewards.last_weighted.nan_to_num(0.0).sum(0)  # (T,)
-        if self.term_sum is None:
-            self.term_sum = torch.zeros_like(vals)
-        self.term_sum += vals  # in place: a captured step keeps adding into the same buffer
-        self._names_for_terms = list(rewards.term_names)
+        # in place: a captured step keeps adding into the same buffer
+        self.term_sum += rewards.last_weighted.nan_to_num(0.0).sum(0)  # (T,)
 
     def tick(self) -> None:
         """Count one env step (outside any CUDA graph: a replay runs no Python)."""
@@ -70,25 +70,18 @@ class HitLog:
                                     (self.energy * d).sum(), (self.torque_sq * d).sum(),
                                     (self.hits * d).sum()])
         sums = rewards.episode_sums  # (N, T) weighted, dt-scaled
-        acc = torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
-        if self.reward_sum is None:
-            self.reward_sum = torch.zeros_like(acc)
-        self.reward_sum += acc
-        self._term_names = list(rewards.term_names)
+        self.reward_sum += torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
         for buf in (self.energy, self.torque_sq, self.hits):
             buf.masked_fill_(dones, 0.0)
 
     def flush(self) -> dict[str, float]:
-        parts = [self.hit_sum, self.hit_count.view(1), self.ep_sum]
-        if self.reward_sum is not None:
-            parts.append(self.reward_sum)
-        nterm = 0 if self.term_sum is None else self.term_sum.numel()
-        if nterm:
-            parts.append(self.term_sum)
+        parts = [self.hit_sum, self.hit_count.view(1), self.ep_sum, self.reward_sum, self.term_sum]
         vals = torch.cat(parts).tolist()  # the one host sync of the interval
-        nh = len(HIT_KEYS)
+        nh, ne, nt = len(HIT_KEYS), len(EP_KEYS), len(self.term_names)
         hit, count = vals[:nh], vals[nh]
-        ep = dict(zip(EP_KEYS, vals[nh + 1: nh + 1 + len(EP_KEYS)]))
+        ep = dict(zip(EP_KEYS, vals[nh + 1: nh + 1 + ne]))
+        episode_rewards = vals[nh + 1 + ne: nh + 1 + ne + nt]
+        step_rewards = vals[nh + 1 + ne + nt:]
         log: dict[str, float] = {"Hit/count": count}
         if count > 0:
             log.update({f"Hit/{k}" + ("_rate" if k == "success" else ""): v / count
@@ -101,20 +94,13 @@ class HitLog:
             if ep["hits"] > 0:
                 log["Episode/energy_per_hit"] = ep["energy"] / ep["hits"]
                 log["Episode/torque_sq_per_hit"] = ep["torque_sq"] / ep["hits"]
-            if self.reward_sum is not None:
-                base = nh + 1 + len(EP_KEYS)
-                rs = vals[base: base + len(self._term_names)]
-                log.update({f"Episode_Reward/{t}": v / n for t, v in zip(self._term_names, rs)})
-        if nterm and self.steps:
+            log.update({f"Episode_Reward/{t}": v / n
+                        for t, v in zip(self.term_names, episode_rewards)})
+        if self.steps:
             denom = self.steps * self.energy.numel()
             log.update({f"Reward_step/{t}": v / denom
-                        for t, v in zip(self._names_for_terms, vals[len(vals) - nterm:])})
-        self.hit_sum.zero_()
-        self.hit_count.zero_()
-        self.ep_sum.zero_()
-        if self.reward_sum is not None:
-            self.reward_sum.zero_()
-        if self.term_sum is not None:
-            self.term_sum.zero_()
+                        for t, v in zip(self.term_names, step_rewards)})
+        for buf in parts:
+            buf.zero_()
         self.steps = 0
         return log

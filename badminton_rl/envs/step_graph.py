@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import torch
+from torch.utils._pytree import tree_leaves
 
 Segment = tuple[str, Callable[[], None]]  # ("torch" | "warp", function)
 
@@ -133,8 +134,6 @@ class EmulatedGraphs(StepGraphs):
 
 
 def _replay_tape(tape: list) -> None:
-    from torch.utils._pytree import tree_leaves
-
     for func, args, kwargs, out in tape:
         new = func(*args, **kwargs)
         for old_t, new_t in zip(tree_leaves(out), tree_leaves(new)):

@@ -137,3 +137,28 @@ def test_hold_and_y_align_after_an_instant_read_time_since_hit():
     s.target.time_since_hit[:] = torch.tensor([0.02, 0.25, 0.5])
     approx(hit.hold(s, min_time_to_hit=1.0, follow_through=0.3), [0.0, 0.0, -0.25])
     approx(hit.y_align(s, window_before=0.5, window_after=0.2), [1.0, 0.0, 0.0])
+
+
+def test_racket_approach_value_and_window():
+    s = MdpState.zeros(5)
+    s.target.targets_left[:] = torch.tensor([1, 1, 1, 1, 0])
+    s.target.time_to_hit[:] = torch.tensor([0.2, 0.4, 0.0, 0.6, 0.2])
+    s.racket.pos_w[:, 0] = 0.5  # 0.5 m from the target at the origin, normal aligned
+    r = hit.racket_approach(s, window_before=0.4, sigma_p=0.25, sigma_r=2.0)
+    # inside the window (0, 0.4]: e^-1; at the instant itself (the sparse swing's step), after
+    # the window's start, or with no target pending: 0
+    approx(r, [math.exp(-1.0), math.exp(-1.0), 0.0, 0.0, 0.0])
+    s.racket.pos_w[:] = 0.0
+    s.racket.quat_w[:] = rot_x(0.5)
+    approx(hit.racket_approach(s, sigma_r=2.0)[0], math.exp(-0.25))
+    s.racket.quat_w[:] = torch.tensor([1.0, 0, 0, 0])
+    approx(hit.racket_approach(s)[:2], 1.0)  # zero error: the kernel's top
+
+
+def test_racket_approach_monotone_in_distance():
+    s = MdpState.zeros(16)
+    s.target.targets_left[:] = 1
+    s.target.time_to_hit[:] = 0.1
+    s.racket.pos_w[:, 2] = torch.linspace(0.0, 1.5, 16)
+    r = hit.racket_approach(s)
+    assert torch.all(r[1:] < r[:-1]) and torch.all((r > 0) & (r <= 1))

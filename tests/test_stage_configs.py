@@ -1,4 +1,5 @@
-"""Every stage config composes with Hydra and lists exactly the terms and weights of Table V."""
+"""Every stage config composes with Hydra and lists exactly the terms and weights of Table V
+(plus our one addition, S2's dense ``racket_approach``, which S3 drops with the other shaping)."""
 
 import importlib.util
 import warnings
@@ -24,10 +25,10 @@ S1 = {
     "dof_acc": -5e-5, "dof_vel": -1e-3, "dof_torque": -1e-4, "momentum_positive": 5,
 }
 S2 = {**S1, "face_the_net": 5, "target_approach": 15, "swing": 4000, "y_align": 5, "hold": 10,
-      "energy": -0.01, "collision": -10}
+      "energy": -0.01, "collision": -10, "racket_approach": 100}
 S3 = {k: v for k, v in S2.items()
       if k not in ("feet_height", "feet_distance", "sym_contact_forces", "sym_step",
-                   "target_approach")}
+                   "target_approach", "racket_approach")}
 S3["dof_torque_limit"] = -0.5
 
 TIGHT = {"sigma_p": 0.1, "sigma_r": 1.0, "sigma_v": 3.0}

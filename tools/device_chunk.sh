@@ -22,6 +22,13 @@ python -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.lo
   tail -40 "${OUT:-/tmp}/train_${stage}.log"; exit 1; }
 grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|Hit/success|done:" \
   "${OUT:-/tmp}/train_${stage}.log" | tail -12
+# the hit metrics' trajectory, one line per 25 iterations: iteration, pos_err, ori_err, speed,
+# success, sigma_p
+awk '/Learning iteration/ {match($0, /iteration [0-9]+/); it = substr($0, RSTART + 10, RLENGTH - 10)}
+     /Hit\/pos_err:/ {pe = $2} /Hit\/ori_err:/ {oe = $2} /Hit\/speed:/ {sp = $2}
+     /Hit\/success_rate:/ {sr = $2}
+     /Curriculum\/sigma_p:/ {if (it % 25 == 0) printf "it %s pos %s ori %s speed %s succ %s sigma_p %s\n", it, pe, oe, sp, sr, $2}' \
+  "${OUT:-/tmp}/train_${stage}.log" | tail -30
 if [[ -n ${OUT:-} ]]; then
   cp "$run/model_last.pt" "$OUT/${stage}_model_last.pt"
   cp "$run"/events.out.tfevents.* "$OUT/"

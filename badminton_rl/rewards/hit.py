@@ -18,7 +18,8 @@ from ..math3d import angle_between, quat_axis
 from ..mdp.state import MdpState
 from .registry import reward_term
 
-__all__ = ["SPEED_CREDIT", "hold", "racket_errors", "swing", "swing_reward", "y_align"]
+__all__ = ["SPEED_CREDIT", "hold", "racket_approach", "racket_errors", "swing", "swing_reward",
+           "y_align"]
 
 SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
 
@@ -73,6 +74,29 @@ def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
     r = swing_reward(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w,
                      s.target.pos_w, s.target.quat_w, sigma_p, sigma_r, sigma_v)
     return torch.where(s.target.hit_now, r, torch.zeros_like(r))
+
+
+@reward_term(kind="reward")
+def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float = 0.25,
+                    sigma_r: float = 2.0) -> torch.Tensor:
+    """Dense pre-hit shaping (ours, not the paper's): the precision part of the swing kernel,
+    ``exp(-e_pos^2 / sigma_p) * exp(-e_ori / sigma_r)``, in every control step of the last
+    ``window_before`` seconds before a scheduled instant (``0 < time_to_hit <= window_before``
+    with a target pending); 0 elsewhere. Range [0, 1].
+
+    Why: the paper's sparse ``swing`` pays once per hit, so the policy must discover a
+    coordinated 0.3-0.4 m reach by exploration alone (TRAINING.md, S2 run 1: 713 iterations did
+    not). This term pays for every step the racket is near the target just before the instant,
+    so the reach has a gradient from the first iteration. It is S2 shaping: S3 drops it with the
+    other approach terms. Units: ``sigma_p`` m^2 (0.25: a 0.5 m error keeps e^-1), ``sigma_r``
+    rad, ``window_before`` s.
+    """
+    e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w,
+                      s.target.pos_w, s.target.quat_w)
+    r = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
+    t = s.target.time_to_hit
+    active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
+    return torch.where(active, r, torch.zeros_like(r))
 
 
 @reward_term(kind="reward")

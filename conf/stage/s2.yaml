@@ -34,6 +34,9 @@ rewards:
   target_approach: {weight: 15.0}
   # r_hit (sigma_p/sigma_r here are the loose start; the curriculum owns them during S2)
   swing: {weight: 4000.0, params: {sigma_p: 2.0, sigma_r: 8.0, sigma_v: 3.0}}
+  # ours, not the paper's: dense pre-hit shaping (the racket near the target in the last 0.4 s
+  # before each instant; TRAINING.md "S2, run 1" for why). S3 drops it with target_approach.
+  racket_approach: {weight: 100.0, params: {window_before: 0.4, sigma_p: 0.25, sigma_r: 2.0}}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}

@@ -8,6 +8,7 @@ few worlds on Warp's CPU device and prints what it measures.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -39,14 +40,29 @@ def stance(nworld: int = 4, seconds: float = 2.0) -> dict:
     return res
 
 
-def hitting(policy: Path, worlds: int, targets: int) -> dict:
-    """A short hitting session with a shipped policy (held-out targets, S3 conditions)."""
+def policy_stage(policy: Path, default: str = "s3") -> str:
+    """The last stage the policy was trained in, from the ``metadata.json`` beside it (the
+    export writes one), so the demo runs it under the conditions it learned; ``default`` when
+    there is no metadata or no stage record."""
+    meta = policy.parent / "metadata.json"
+    if not meta.is_file():
+        return default
+    stages = json.loads(meta.read_text()).get("stages") or []
+    return stages[-1].get("stage", default) if stages else default
+
+
+def hitting(policy: Path, worlds: int, targets: int, stage: str | None = None) -> dict:
+    """A short hitting session with a shipped policy (held-out targets), under the conditions of
+    ``stage`` (default: the policy's last training stage, see :func:`policy_stage`)."""
     from badminton_rl.eval.__main__ import main as eval_main
 
-    print(f"[demo] {worlds} worlds on Warp's CPU device, policy {policy}, {targets} targets "
-          "(first run compiles kernels and generates the held-out targets: ~1-2 min)")
+    stage = stage or policy_stage(policy)
+    print(f"[demo] {worlds} worlds on Warp's CPU device, policy {policy}, {targets} targets, "
+          f"stage {stage} conditions (first run compiles kernels and generates the held-out "
+          "targets: ~1-2 min)")
     return eval_main(["--policy", str(policy), "--targets", str(targets), "--device", "cpu",
-                      "--num-envs", str(worlds), "--out", "outputs/demo_eval.json"])
+                      "--num-envs", str(worlds), "--stage", stage,
+                      "--out", "outputs/demo_eval.json"])
 
 
 def main() -> None:
@@ -55,10 +71,12 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--targets", type=int, default=8)
     ap.add_argument("--policy", default=str(SHIPPED))
+    ap.add_argument("--stage", default=None,
+                    help="conditions to play under (default: the policy's last training stage)")
     ap.add_argument("--stance", action="store_true", help="the stance demo even with a policy")
     a = ap.parse_args()
     if Path(a.policy).is_file() and not a.stance:
-        hitting(Path(a.policy), a.worlds, a.targets)
+        hitting(Path(a.policy), a.worlds, a.targets, a.stage)
         return
     print(f"[demo] no shipped policy at {a.policy}: {a.worlds} worlds on Warp's CPU device "
           f"holding the home stance for {a.seconds} s under the 500 Hz PD loop "

@@ -162,3 +162,20 @@ def test_racket_approach_monotone_in_distance():
     s.racket.pos_w[:, 2] = torch.linspace(0.0, 1.5, 16)
     r = hit.racket_approach(s)
     assert torch.all(r[1:] < r[:-1]) and torch.all((r > 0) & (r <= 1))
+
+
+def test_racket_approach_lead_speed_pulls_back_along_the_normal():
+    s = MdpState.zeros(3)
+    s.target.targets_left[:] = 1
+    s.target.time_to_hit[:] = torch.tensor([0.1, 0.2, 0.3])
+    # n* = world +z (identity target quaternion): with lead 3 m/s the aim is 0.3/0.6/0.9 m below
+    s.racket.pos_w[:, 2] = -3.0 * s.target.time_to_hit
+    approx(hit.racket_approach(s, lead_speed=3.0), 1.0)
+    approx(hit.racket_approach(s, lead_speed=0.0, sigma_p=0.25, sigma_r=2.0),
+           torch.exp(-(3.0 * s.target.time_to_hit) ** 2 / 0.25))
+    # the aim follows n*: a target normal along +x moves the aim along -x
+    s.target.quat_w[:] = quat_from_z_axis(torch.tensor([1.0, 0.0, 0.0]))
+    s.racket.quat_w[:] = s.target.quat_w
+    s.racket.pos_w[:] = 0.0
+    s.racket.pos_w[:, 0] = -3.0 * s.target.time_to_hit
+    approx(hit.racket_approach(s, lead_speed=3.0), 1.0)

@@ -2,6 +2,7 @@
 
     python tools/bench_multigpu.py --nproc 1 2 4 8 --num-envs 4096 --iters 20 --out outputs/bench_multigpu.json
     python tools/bench_multigpu.py --nproc 1 2 --device cpu --num-envs 2 --iters 2   # gloo, CPU
+    python tools/bench_train.py --nproc 1 2 4 8 --nworld 4096 --ppo-iters 20          # the same
 
 For each N it runs ``torchrun --nproc_per_node=N -m badminton_rl.train`` (the real training
 path: NCCL on GPUs, gloo on CPU; NVLink multicast off) for ``--iters`` iterations with
@@ -40,7 +41,7 @@ def run_n(n: int, a) -> dict:
         return summary
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--nproc", type=int, nargs="+", default=[1, 2, 4, 8])
     ap.add_argument("--num-envs", type=int, default=4096)
@@ -49,7 +50,7 @@ def main() -> None:
     ap.add_argument("--stage", default="s1")
     ap.add_argument("--out", default="outputs/bench_multigpu.json")
     ap.add_argument("overrides", nargs="*")
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     os.environ.update({"NCCL_NVLS_ENABLE": "0", "TORCH_SYMM_MEM_DISABLE_MULTICAST": "1",
                        "NVSHMEM_DISABLE_NVLS": "1"})
     rows = []

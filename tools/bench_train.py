@@ -10,6 +10,10 @@ For each world count:
   (c) full PPO iterations (our runner's training loop, logging included): collection and
       learning time per iteration and env steps/s end to end;
 plus peak GPU memory. Ratios: (b) / (a converted), (c) / (b). Prints a table, writes JSON.
+
+Multi-GPU mode (issue 9): ``--nproc 1 2 4 8 --nworld 4096 --ppo-iters 20`` runs the training
+through torchrun with N processes instead (one GPU and 4096 worlds each; gloo with ``--device
+cpu``) and prints env steps/s of all ranks and the scaling efficiency (tools/bench_multigpu.py).
 """
 
 from __future__ import annotations
@@ -77,9 +81,24 @@ def main() -> None:
     ap.add_argument("--env-steps", type=int, default=100)
     ap.add_argument("--ppo-iters", type=int, default=3)
     ap.add_argument("--skip-ppo", action="store_true")
+    ap.add_argument("--nproc", type=int, nargs="+", default=None,
+                    help="multi-GPU mode: end-to-end env steps/s with N = these processes "
+                         "(torchrun, one GPU and the first --nworld worlds each, --ppo-iters "
+                         "iterations; tools/bench_multigpu.py does the work)")
     ap.add_argument("--out", default="outputs/bench_train.json")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args()
+    if a.nproc:
+        import sys
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_multigpu import main as multigpu_main
+
+        out = a.out if a.out != "outputs/bench_train.json" else "outputs/bench_multigpu.json"
+        multigpu_main(["--nproc", *map(str, a.nproc), "--num-envs", str(a.nworld[0]),
+                       "--iters", str(a.ppo_iters), "--device", a.device, "--out", out,
+                       *a.overrides])
+        return
 
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra

@@ -20,13 +20,16 @@ DEFAULT_TAGS = ["Train/mean_reward", "Train/mean_episode_length", "Episode/falls
                 "Perf/total_fps"]
 
 
-def read_scalars(paths: list[str], tags: list[str]) -> dict[str, list[tuple[int, float]]]:
-    out: dict[str, dict[int, float]] = {t: {} for t in tags}
+def read_scalars(paths: list[str], tags: list[str] | None = None) -> dict[str, list[tuple[int, float]]]:
+    """``{tag: [(step, value), ...]}`` joined over ``paths`` by step; every tag when ``tags`` is
+    None."""
+    out: dict[str, dict[int, float]] = {t: {} for t in tags or ()}
     for p in paths:
         ev = EventAccumulator(str(p), size_guidance={"scalars": 0})
         ev.Reload()
         have = set(ev.Tags()["scalars"])
-        for t in tags:
+        for t in (have if tags is None else tags):
+            out.setdefault(t, {})
             if t in have:
                 for e in ev.Scalars(t):
                     out[t][e.step] = e.value

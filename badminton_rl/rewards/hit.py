@@ -78,7 +78,7 @@ def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
 
 @reward_term(kind="reward")
 def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float = 0.25,
-                    sigma_r: float = 2.0) -> torch.Tensor:
+                    sigma_r: float = 2.0, lead_speed: float = 0.0) -> torch.Tensor:
     """Dense pre-hit shaping (ours, not the paper's): the precision part of the swing kernel,
     ``exp(-e_pos^2 / sigma_p) * exp(-e_ori / sigma_r)``, in every control step of the last
     ``window_before`` seconds before a scheduled instant (``0 < time_to_hit <= window_before``
@@ -90,11 +90,18 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
     so the reach has a gradient from the first iteration. It is S2 shaping: S3 drops it with the
     other approach terms. Units: ``sigma_p`` m^2 (0.25: a 0.5 m error keeps e^-1), ``sigma_r``
     rad, ``window_before`` s.
+
+    ``lead_speed`` (m/s) moves the point it pulls to back along the target normal,
+    ``p* - n* lead_speed time_to_hit``: with 0 (the default) the racket is paid for waiting at
+    the target, which a fast swing through it forgoes; with ``v`` it is paid for the straight
+    approach that reaches the target at the instant with speed ``v`` along ``n*``.
     """
-    e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w,
-                      s.target.pos_w, s.target.quat_w)
-    r = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
     t = s.target.time_to_hit
+    aim = s.target.pos_w
+    if lead_speed != 0.0:
+        aim = aim - quat_axis(s.target.quat_w, 2) * (lead_speed * t.clamp(min=0.0)).unsqueeze(-1)
+    e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w, aim, s.target.quat_w)
+    r = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
     active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
     return torch.where(active, r, torch.zeros_like(r))
 

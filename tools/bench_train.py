@@ -58,19 +58,28 @@ def ppo_iterations(env, agent: dict, iters: int) -> dict:
     training run does), one warm-up iteration, then ``iters`` timed ones."""
     import tempfile
 
+    from badminton_rl.rl.rollout_timer import RolloutTimer
     from badminton_rl.rl.runner import BadmintonRunner
 
     with tempfile.TemporaryDirectory() as log_dir:
         runner = BadmintonRunner(env, copy.deepcopy(agent), log_dir=log_dir, device=str(env.device))
         runner.learn(1)  # warm-up: allocations, autotuning, the env's graph capture
         runner.iteration_times.clear()
+        runner.rollout_timer = RolloutTimer(runner.device, enabled=True)
         runner.learn(iters)
         times = list(runner.iteration_times)
+        sections = dict(runner.rollout_timer.totals)
     c = sum(t[0] for t in times) / len(times)
     lt = sum(t[1] for t in times) / len(times)
     steps = agent["num_steps_per_env"] * env.num_envs
-    return {"collect_s": c, "learn_s": lt, "env_steps_per_s": steps / (c + lt),
-            "collect_env_steps_per_s": steps / c}
+    out = {"collect_s": c, "learn_s": lt, "env_steps_per_s": steps / (c + lt),
+           "collect_env_steps_per_s": steps / c}
+    # the rollout's breakdown, ms per env step (GPU timeline on CUDA): the policy's act, the
+    # env step under the policy's actions (compare with (b), which steps zero actions), and
+    # rsl-rl's storage plus our NaN flags and episode stats
+    per_step = len(times) * agent["num_steps_per_env"]
+    out.update({f"rollout_{k}_ms": 1000.0 * v / per_step for k, v in sections.items()})
+    return out
 
 
 def main() -> None:
@@ -144,6 +153,14 @@ def main() -> None:
               f"{r['env_over_raw']:>6.2f} {r.get('ppo_env_steps_per_s', float('nan')):>11,.0f} "
               f"{r.get('ppo_over_env', float('nan')):>6.2f} {r.get('ppo_collect_s', 0):>9.2f} "
               f"{r.get('ppo_learn_s', 0):>8.2f} {r.get('gpu_mem_peak_gib', 0):>5.1f}")
+    for r in rows:
+        parts = {k[len("ppo_rollout_"):-3]: v for k, v in r.items()
+                 if k.startswith("ppo_rollout_") and k.endswith("_ms")}
+        if parts:
+            zero_ms = 1000.0 * r["nworld"] / r["env_zero_policy_steps_per_s"]
+            print(f"{r['nworld']:>7} rollout ms per env step: "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
+                  + f" (the env with zero actions, (b): {zero_ms:.2f})")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"device": gpu, "date": time.strftime("%Y-%m-%d"),
                                        "rows": rows}, indent=2))

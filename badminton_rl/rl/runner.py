@@ -21,6 +21,7 @@ from rsl_rl.runners import OnPolicyRunner
 
 from badminton_rl.rl.checkpoint import check_obs_sizes, load_checkpoint, save_atomic
 from badminton_rl.rl.episode_stats import EpisodeStats, NanFlags
+from badminton_rl.rl.rollout_timer import RolloutTimer
 
 
 class BadmintonRunner(OnPolicyRunner):
@@ -34,6 +35,8 @@ class BadmintonRunner(OnPolicyRunner):
         self._stage_start_iter = 0
         self._stage_start_seconds = 0.0
         self.episode_stats = EpisodeStats(self.logger, self.cfg["num_steps_per_env"])
+        # off in training; tools/bench_train.py turns it on for the rollout's breakdown
+        self.rollout_timer = RolloutTimer(self.device, enabled=False)
 
     def _stages(self) -> list[dict]:
         dev = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
@@ -127,20 +130,26 @@ class BadmintonRunner(OnPolicyRunner):
         done = 0
         for it in range(start_it, total_it):
             start = time.time()
+            timer = self.rollout_timer
             with torch.inference_mode():
+                timer.start()
                 for _ in range(self.cfg["num_steps_per_env"]):
                     actions = self.alg.act(obs)
+                    timer.mark("policy")
                     obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
+                    timer.mark("env")
                     obs, rewards, dones = (obs.to(self.device), rewards.to(self.device),
                                            dones.to(self.device))
                     if nan_flags is not None:
                         nan_flags.update(obs, rewards, dones)  # no host sync
                     self.alg.process_env_step(obs, rewards, dones, extras)
                     self.episode_stats.process_env_step(rewards, dones, extras)  # no host sync
+                    timer.mark("storage_and_stats")
                 # the rollout's host syncs: NaN flags, then the finished episodes
                 if nan_flags is not None:
                     nan_flags.check(f"seen in the rollout of iteration {it}; not trained on")
                 self.episode_stats.flush()
+                timer.flush()
                 collect_time = time.time() - start
                 start = time.time()
                 self.alg.compute_returns(obs)

@@ -7,18 +7,22 @@
 # (max_minutes ends it cleanly with a checkpoint), resuming from RESUME if given (a path in the
 # working tree, e.g. checkpoints/s2_it2401_h200.pt, or a run folder left in /tmp/runs by an
 # earlier call on the same warm machine). The checkpoint, the tensorboard events and the log are
-# copied to $OUT so they come back even if the machine is given back afterwards. Expects the
+# copied to $OUT so they come back even if the machine is given back afterwards (EVAL=1 also
+# exports and evaluates the chunk's policy, see the end). Expects the
 # staged packages of ../shared/device/prepare.sh in /tmp/site.
 set -euo pipefail
 stage=${1:?stage}; minutes=${2:?minutes}; resume=${3:-}
 shift $(( $# >= 3 ? 3 : $# ))
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
-test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
+device=${DEVICE:-cuda}; py=${PYTHON:-python}  # DEVICE=cpu PYTHON=.venv/bin/python: a local dry run
+if [[ $device == cuda* ]]; then
+  test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
+fi
 run=/tmp/runs/${stage}_$(date +%H%M%S)
-args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device=cuda max_iterations=100000 max_minutes="$minutes"
+args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000 max_minutes="$minutes"
       save_interval=100 hydra.run.dir="$run")
 [[ -n $resume ]] && args+=(resume="$resume")
-python -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.log" 2>&1 || {
+"$py" -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.log" 2>&1 || {
   tail -40 "${OUT:-/tmp}/train_${stage}.log"; exit 1; }
 grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|Hit/success|done:" \
   "${OUT:-/tmp}/train_${stage}.log" | tail -12
@@ -32,5 +36,16 @@ awk '/Learning iteration/ {match($0, /iteration [0-9]+/); it = substr($0, RSTART
 if [[ -n ${OUT:-} ]]; then
   cp "$run/model_last.pt" "$OUT/${stage}_model_last.pt"
   cp "$run"/events.out.tfevents.* "$OUT/"
+fi
+# EVAL=1: export the chunk's checkpoint and evaluate it on 1000 held-out targets under this
+# stage's conditions (and EVAL_STAGE's, e.g. EVAL_STAGE=s3 for randomisation on), in the same call
+if [[ ${EVAL:-0} == 1 ]]; then
+  "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "${OUT:-/tmp}/eval_${stage}.log" 2>&1
+  for st in "$stage" ${EVAL_STAGE:-}; do
+    timeout 180 "$py" -m badminton_rl.eval --policy "$run/policy/policy.pt" \
+      --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "${OUT:-/tmp}/eval_${stage}_as_${st}.json" \
+      >> "${OUT:-/tmp}/eval_${stage}.log" 2>&1 || echo "eval under $st failed (see eval_${stage}.log)"
+    grep "^\[eval\] [0-9]* targets" "${OUT:-/tmp}/eval_${stage}.log" | tail -1
+  done
 fi
 echo "run folder on this machine: $run"

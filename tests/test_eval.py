@@ -33,3 +33,14 @@ def test_missing_policy_file_is_a_clear_error(tmp_path):
 
     with pytest.raises(SystemExit, match="policy file not found"):
         main(["--policy", str(tmp_path / "none.pt"), "--device", "cpu"])
+
+
+def test_robot_mismatch_warns_only_for_another_robot():
+    from badminton_rl.eval.__main__ import robot_mismatch
+    from badminton_rl.sim.robot_spec import robot_files_sha256
+
+    assert robot_mismatch({}) is None  # no stage record: nothing to compare
+    assert robot_mismatch({"stages": [{"stage": "s2"}]}) is None  # predates the record
+    assert robot_mismatch({"stages": [{"robot_sha256": robot_files_sha256()}]}) is None
+    msg = robot_mismatch({"stages": [{"robot_sha256": "0123456789abcdef"}]})
+    assert msg is not None and "0123456789abcdef" in msg and robot_files_sha256() in msg

@@ -6,11 +6,16 @@ accepts the model (``put_model`` on Warp's CPU device).
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from badminton_rl.sim import robot_spec as rs
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -125,20 +130,20 @@ def test_joint_ranges_plausible_and_mirrored(model: mujoco.MjModel) -> None:
     assert rng["right_shoulder_roll"][0] <= -2.0
 
 
-def test_racket_reaches_interception_height(model: mujoco.MjModel) -> None:
-    """From home, an in-range arm pose puts the racket face at z 1.5-1.6 m facing +x."""
-    m = model
-    d = _home(m)
-    pose = {"right_shoulder_pitch": -1.7, "right_shoulder_roll": -0.2,
-            "right_shoulder_yaw": -0.6, "right_elbow_pitch": -0.2}
-    for j, v in pose.items():
-        lo, hi = m.jnt_range[m.joint(j).id]
-        assert lo <= v <= hi
-        d.qpos[m.joint(j).qposadr[0]] = v
-    mujoco.mj_kinematics(m, d)
-    site = d.site(rs.RACKET_SITE)
-    assert 1.5 <= site.xpos[2] <= 1.6
-    assert site.xpos[0] > 0.3 and site.xmat.reshape(3, 3)[0, 2] > 0.95
+def _reach_study():
+    spec = importlib.util.spec_from_file_location("reach_study", ROOT / "tools" / "reach_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_racket_reaches_the_dataset_targets(small_dataset_path) -> None:
+    """The mount decides whether a wristless arm can present the face the targets ask for:
+    >= 90 % of sampled hit targets (position and mostly-upward normal n*) are reachable within
+    5 cm and 0.1 rad with every joint inside 90 % of its range (v1 mount: ~46 %)."""
+    rows = _reach_study().main(["--dataset", str(small_dataset_path), "--targets", "40",
+                                "--limit-ratio", "0.9", "--seed", "3"])
+    assert rows[0]["reachable"] >= 0.9, rows
 
 
 # ----------------------------------------------------------------------------- racket
@@ -201,12 +206,12 @@ def test_home_standing_height_and_pose(model: mujoco.MjModel) -> None:
     for s in rs.FOOT_SITES:
         assert abs(d.site(s).xpos[2]) < 0.002
         assert d.site(s).xmat.reshape(3, 3)[2, 2] > 0.999
-    # racket held in front at chest/shoulder height, face toward +x
+    # racket held in front at chest/shoulder height, face mostly toward +x
     site = d.site(rs.RACKET_SITE)
     shoulder_z = d.body("right_shoulder_pitch_link").xpos[2]
     assert site.xpos[0] > 0.2 and abs(site.xpos[1]) < 0.2
     assert shoulder_z - 0.15 < site.xpos[2] < top - 0.05
-    assert site.xmat.reshape(3, 3)[0, 2] > 0.95
+    assert site.xmat.reshape(3, 3)[0, 2] > 0.75  # face mostly forward (mount v2: 0.79)
 
 
 def test_home_contacts_and_sensors(model: mujoco.MjModel) -> None:
@@ -304,8 +309,8 @@ def test_stands_two_seconds(model: mujoco.MjModel) -> None:
 def test_racket_strike_is_a_collision(model: mujoco.MjModel) -> None:
     m = model
     d = _home(m)
-    strike = {"right_shoulder_pitch": -1.5, "right_shoulder_roll": -1.5,
-              "right_shoulder_yaw": 2.5, "right_elbow_pitch": 0.9}
+    strike = {"right_shoulder_pitch": -1.5, "right_shoulder_roll": -1.7,
+              "right_shoulder_yaw": 2.6, "right_elbow_pitch": 1.2}
     for j, v in strike.items():
         d.qpos[m.joint(j).qposadr[0]] = v
     mujoco.mj_forward(m, d)

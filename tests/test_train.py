@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from badminton_rl.rl.checkpoint import CheckpointError, load_checkpoint
+from badminton_rl.sim.robot_spec import robot_files_sha256
 from badminton_rl.train import compose_config as compose_train
 
 
@@ -60,8 +61,29 @@ def test_s2_resumes_from_s1(s1_run, tmp_path, small_dataset_path):
     stages = data["infos"]["stages"]
     assert [s["stage"] for s in stages] == ["s1", "s2"]
     assert [s["iterations"] for s in stages] == [2, 1]
+    assert stages[-1]["robot_sha256"] == robot_files_sha256()  # the robot it trained on
     assert data["infos"]["env"]["curriculum"] is not None
     assert "Curriculum/sigma_p" in _tags(tmp_path)
+
+
+def test_resume_on_changed_robot_files_starts_a_new_stage_record(s1_run, tmp_path,
+                                                                 small_dataset_path, capsys):
+    from badminton_rl.rl.checkpoint import save_atomic
+    from badminton_rl.train import run
+
+    out, _ = s1_run
+    data = load_checkpoint(out / "model_last.pt")
+    data["infos"]["stages"][-1]["robot_sha256"] = "0123456789abcdef"  # "another robot"
+    old = tmp_path / "old_robot.pt"
+    save_atomic(data, old)
+    cfg = compose_train(["stage=s1", "num_envs=8", "device=cpu", "max_iterations=1",
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
+                         "agent.num_steps_per_env=8", f"resume={old}"])
+    run(cfg, str(tmp_path / "run"))
+    assert "trained on robot files 0123456789abcdef" in capsys.readouterr().out
+    stages = load_checkpoint(tmp_path / "run" / "model_last.pt")["infos"]["stages"]
+    assert [(s["stage"], s["iterations"]) for s in stages] == [("s1", 2), ("s1", 1)]
+    assert [s["robot_sha256"] for s in stages] == ["0123456789abcdef", robot_files_sha256()]
 
 
 def test_resume_gives_identical_actions_and_iteration(s1_run, small_dataset_path):

@@ -6,7 +6,10 @@ A diagnostic for "why does it not hit": for every scheduled instant it records t
 racket centre relative to the pelvis, rotated by the pelvis yaw (x forward, y left, z up), and
 prints their means and spreads. A racket whose position barely varies while the targets do
 means the arm ignores the target; a constant height gap shows an arm that does not reach the
-hitting plane. Stage s2's conditions by default (no randomisation); held-out targets (seed 1).
+hitting plane. The same for the racket-face normal against the target normal n* (unit vectors,
+same frame): a normal error with a constant mean direction is a pose the arm cannot reach or
+has not found, a scattered one is timing. Stage s2's conditions by default (no randomisation);
+held-out targets (seed 1).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import json
 
 import torch
 
-from badminton_rl.math3d import quat_apply_inverse, quat_from_yaw
+from badminton_rl.math3d import angle_between, quat_apply_inverse, quat_axis, quat_from_yaw
 
 
 def _yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
@@ -43,7 +46,7 @@ def main(argv: list[str] | None = None) -> dict:
                           *a.overrides])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     policy = torch.jit.load(a.policy, map_location=env.device).eval()
-    tgt, rkt = [], []
+    tgt, rkt, n_tgt, n_rkt = [], [], [], []
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(a.steps):
@@ -53,7 +56,10 @@ def main(argv: list[str] | None = None) -> dict:
             base, yaw = s.robot.base_pos_w[m], s.robot.base_yaw[m].reshape(-1)
             tgt.append(_yaw_frame(s.target.pos_w[m] - base, yaw))
             rkt.append(_yaw_frame(s.racket.pos_w[m] - base, yaw))
+            n_tgt.append(_yaw_frame(quat_axis(s.target.quat_w[m], 2), yaw))
+            n_rkt.append(_yaw_frame(quat_axis(s.racket.quat_w[m], 2), yaw))
     t, r = torch.cat(tgt).cpu(), torch.cat(rkt).cpu()
+    nt, nr = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu()
     if len(t) == 0:
         raise SystemExit(f"no scheduled instant in {a.steps} steps: run longer (--steps)")
     err = (r - t).norm(dim=-1)
@@ -62,7 +68,13 @@ def main(argv: list[str] | None = None) -> dict:
            "racket_minus_pelvis_mean_m": r.mean(0).tolist(), "racket_minus_pelvis_std_m": r.std(0).tolist(),
            "position_error_mean_m": err.mean().item(),
            "racket_target_correlation_xyz": [torch.corrcoef(torch.stack([t[:, k], r[:, k]]))[0, 1].item()
-                                             for k in range(3)]}
+                                             for k in range(3)],
+           "target_normal_mean": nt.mean(0).tolist(), "target_normal_std": nt.std(0).tolist(),
+           "racket_normal_mean": nr.mean(0).tolist(), "racket_normal_std": nr.std(0).tolist(),
+           "normal_error_mean_rad": angle_between(nr, nt).mean().item(),
+           "normal_error_of_the_means_rad": angle_between(nr.mean(0), nt.mean(0)).item(),
+           "racket_target_normal_correlation_xyz": [
+               torch.corrcoef(torch.stack([nt[:, k], nr[:, k]]))[0, 1].item() for k in range(3)]}
     fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
     print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
     print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "
@@ -71,6 +83,11 @@ def main(argv: list[str] | None = None) -> dict:
           f"std {fmt(rep['racket_minus_pelvis_std_m'])}")
     print(f"  position error mean {rep['position_error_mean_m']:.3f} m; racket-target correlation "
           f"per axis {fmt(rep['racket_target_correlation_xyz'])}")
+    print(f"  target normal: mean {fmt(rep['target_normal_mean'])}  std {fmt(rep['target_normal_std'])}")
+    print(f"  racket normal: mean {fmt(rep['racket_normal_mean'])}  std {fmt(rep['racket_normal_std'])}")
+    print(f"  normal error mean {rep['normal_error_mean_rad']:.3f} rad (between the mean normals "
+          f"{rep['normal_error_of_the_means_rad']:.3f}); correlation per axis "
+          f"{fmt(rep['racket_target_normal_correlation_xyz'])}")
     print(json.dumps(rep))
     return rep
 

@@ -17,7 +17,21 @@ from pathlib import Path
 
 import torch
 
+from badminton_rl.sim.robot_spec import robot_files_sha256
 from badminton_rl.train import compose_config
+
+
+def robot_mismatch(meta: dict) -> str | None:
+    """A warning when the policy's last training stage ran on other robot files than today's
+    (``robot_sha256`` of its stage record); None when they match or the policy predates the
+    record."""
+    stages = meta.get("stages") or []
+    trained = stages[-1].get("robot_sha256") if stages else None
+    if trained is None or trained == robot_files_sha256():
+        return None
+    return (f"the policy was trained on robot files {trained}, these are {robot_files_sha256()} "
+            "(robots/humanoid21 changed since: see its README); its numbers here are not its "
+            "training robot's")
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -41,6 +55,9 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"policy file not found: {path}")
     meta_path = path.with_name("metadata.json")
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    mismatch = robot_mismatch(meta)
+    if mismatch:
+        print(f"[eval] warning: {mismatch}", flush=True)
     n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
     overrides = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
                  f"env.dataset.seed={a.dataset_seed}", f"env.dataset.n_raw={a.dataset_raw}",
@@ -59,6 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
     report = evaluate(env, policy, a.targets)
     report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
                    "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
+                   "robot_sha256": robot_files_sha256(), "robot_mismatch": mismatch,
                    "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(report, indent=2))

@@ -22,6 +22,7 @@ from rsl_rl.runners import OnPolicyRunner
 from badminton_rl.rl.checkpoint import check_obs_sizes, load_checkpoint, save_atomic
 from badminton_rl.rl.episode_stats import EpisodeStats, NanFlags
 from badminton_rl.rl.rollout_timer import RolloutTimer
+from badminton_rl.sim.robot_spec import robot_files_sha256
 
 
 class BadmintonRunner(OnPolicyRunner):
@@ -43,7 +44,8 @@ class BadmintonRunner(OnPolicyRunner):
         cur = {"stage": self.stage_name, "start_iteration": self._stage_start_iter,
                "iterations": self.current_learning_iteration - self._stage_start_iter,
                "seconds": self.train_seconds - self._stage_start_seconds,
-               "num_envs": int(self.env.num_envs), "device": dev}
+               "num_envs": int(self.env.num_envs), "device": dev,
+               "robot_sha256": robot_files_sha256()}
         return self.stage_history + [cur]
 
     def obs_sizes(self) -> dict[str, int]:
@@ -97,9 +99,15 @@ class BadmintonRunner(OnPolicyRunner):
             self.env.load_state_dict(infos["env"])
         self.train_seconds = float(infos.get("train_seconds", 0.0))
         stages = list(infos.get("stages") or [])
-        # the same stage resumed (a chunk of a long run) continues its record; a new stage
-        # starts a new one
-        if stages and stages[-1].get("stage") == self.stage_name:
+        robot = robot_files_sha256()
+        trained_on = stages[-1].get("robot_sha256", robot) if stages else robot
+        if trained_on != robot:
+            print(f"[badminton_rl] note: this checkpoint was trained on robot files {trained_on}, "
+                  f"these are {robot} (robots/humanoid21 changed); a new stage record starts",
+                  flush=True)
+        # the same stage resumed on the same robot (a chunk of a long run) continues its
+        # record; a new stage, or the same one on changed robot files, starts a new one
+        if stages and stages[-1].get("stage") == self.stage_name and trained_on == robot:
             last = stages.pop()
             self._stage_start_iter = int(last["start_iteration"])
             self._stage_start_seconds = self.train_seconds - float(last["seconds"])

@@ -11,13 +11,26 @@ about +z; the same axes on both sides, so mirroring left <-> right flips roll an
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 ROBOT_DIR = Path(__file__).resolve().parents[2] / "robots" / "humanoid21"
 ROBOT_XML = ROBOT_DIR / "humanoid21.xml"
 SCENE_XML = ROBOT_DIR / "scene.xml"  # what the simulator loads: robot + floor + contact sensors
+
+
+@lru_cache(maxsize=1)
+def robot_files_sha256() -> str:
+    """First 16 hex digits of the SHA-256 of ``humanoid21.xml`` + ``scene.xml``: recorded in each
+    stage of a checkpoint, so a policy run on a changed robot (e.g. another racket mount) is
+    noticed (``badminton_rl.eval`` warns)."""
+    h = hashlib.sha256()
+    for path in (ROBOT_XML, SCENE_XML):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 _LEG = ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll")
 _ARM = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow_pitch")

@@ -213,14 +213,19 @@
                 <!--
                   Racket, welded in the hand (no joint). Racket frame: origin at the grip point
                   (hand centre), x along the shaft from handle to head, z = face normal.
-                  The face normal points along the forearm (elbow to hand); the shaft is
-                  perpendicular to the forearm, turned 0.5 rad from the elbow's flexion plane
-                  toward the body (forearm frame: x = (cos 0.5, sin 0.5, 0), z = (0, 0, -1)).
-                  With the forearm held forward the racket stands up, leaning 0.5 rad inward,
-                  with its face toward +x (a cocked-wrist ready grip).
+                  Mount v2 (session 3): the v1 mount (shaft perpendicular to the forearm, turned
+                  0.5 rad from the elbow's flexion plane toward the body, face normal along the
+                  forearm: xyaxes "0.8776 0.4794 0 0.4794 -0.8776 0") turned at the grip by
+                  -25 deg about its own y-axis (a fixed wrist cock: the shaft leans 25 deg back
+                  toward the elbow) and then by -15 deg about its shaft. Why: with v1 only ~46 %
+                  of the dataset's hit targets (position and face normal n*, mostly upward) are
+                  kinematically reachable with every joint inside 90 % of its range; with v2 97 %
+                  (`python tools/reach_study.py --targets 300 --tilt 0 -25 --roll 0 -15
+                  --limit-ratio 0.9 --seed 3`, README.md "Racket mount").
+                  Forearm frame: x = (0.7954, 0.4345, -0.4226), z = (-0.2342, -0.4228, -0.8754).
                   0.67 m long: butt at x = -0.08, throat at 0.36, head centre at 0.475, tip at 0.59.
                 -->
-                <body name="racket" pos="0 0 -0.2" xyaxes="0.8776 0.4794 0 0.4794 -0.8776 0">
+                <body name="racket" pos="0 0 -0.2" xyaxes="0.795373 0.434483 -0.422618 0.559056 -0.795257 0.234570">
                   <!-- 0.1 kg, balance point 0.30 m from the butt; swing inertia ~ a real racket -->
                   <inertial pos="0.22 0 0" mass="0.1" diaginertia="0.00025 0.0055 0.0057"/>
                   <geom name="racket_handle" type="capsule" fromto="-0.066 0 0 0.12 0 0" size="0.014"
@@ -281,19 +286,19 @@
   </sensor>
 
   <!-- Ready stance. ctrl = the home joint targets (actuator order = joint order): knees bent
-       0.5 rad, feet flat under the hips (0.17 m apart), racket held up in front with its face
-       toward +x. qpos = the static equilibrium of the PD law at those targets on the floor in
+       0.5 rad, feet flat under the hips (0.17 m apart), racket held up in front of the right
+       shoulder. qpos = the static equilibrium of the PD law at those targets on the floor in
        scene.xml (joints sagged by gravity, knee +0.16 rad, ankle -0.15 rad; soles 0.6 mm into the
        floor; pelvis facing +x above the origin), so a reset starts at rest with no transient.
        Regenerate qpos with the snippet in README.md after changing masses, geometry or gains. -->
   <keyframe>
     <key name="home"
-         qpos="0 0 0.680493594 0.999995754 -0.000422199179 -0.0028832608 -1.21731551e-06
-               -0.258257197 -0.00151934444 0.000390962919 0.662996466 -0.398123075 0.00239840396
-               -0.258378147 -0.00149617747 0.000384798597 0.661813687 -0.396828696 0.0023745611
-               -7.49811412e-07
-               -0.182455948 0.238342261 -0.0196959735 0.890750488
-               -0.128615294 -0.335244376 -0.0483107979 1.28571725"
+         qpos="0 0 0.680507418 0.999994526 -0.00045463693 -0.00327746679 -1.4900656e-06
+               -0.25849014 -0.00163677141 0.000422374384 0.663250335 -0.397364409 0.00258368461
+               -0.258616752 -0.00160979613 0.000415176966 0.661972579 -0.395970102 0.00255591703
+               -2.54116085e-06
+               -0.182420396 0.238346881 -0.0196893158 0.890746499
+               -0.126934161 -0.334796034 -0.0432946546 1.2840426"
          ctrl="-0.25 0 0 0.5 -0.25 0  -0.25 0 0 0.5 -0.25 0
                0
                -0.2 0.25 0 0.9  -0.15 -0.35 -0.1 1.3"/>

@@ -1,0 +1,151 @@
+"""Can the racket reach the hit targets at all? A kinematic study of the MJCF's racket mount.
+
+    python tools/reach_study.py --targets 200 --roll 0 45 90 -45 -90
+
+For each of ``--targets`` held-out hit targets (position height and racket normal n*, from the
+dataset) it solves a damped-least-squares IK over what the policy can move to place the racket:
+the pelvis position in the plane (footwork), the pelvis yaw within ``--max-yaw`` of facing the
+net, the waist yaw and the right arm's four joints, with the legs at the home stance and every
+joint kept inside ``--limit-ratio`` of its range (the share that the ``dof_pos_limit`` cost
+leaves free). A target counts as reachable when the best of ``--starts`` solves puts the racket
+centre within ``--pos-tol`` m and its face normal within ``--ori-tol`` rad of n*.
+
+``--roll`` turns the racket in the hand about its own shaft axis (degrees, applied to the
+compiled model, the file is not changed): the racket centre stays where it is, only the face
+normal turns. ``--tilt`` turns it first about its own y-axis at the grip (a fixed "wrist
+cock"): 0 is the MJCF's mount (shaft perpendicular to the forearm, face normal along it), -90
+puts the shaft along the forearm with the face normal across it. Every (tilt, roll) pair is
+tried: this is what a fixed grip without a wrist decides. Kinematics only (no balance,
+no speed), so a reachable pose is necessary for a hit, not sufficient.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM = ["waist_yaw", "right_shoulder_pitch", "right_shoulder_roll", "right_shoulder_yaw",
+       "right_elbow_pitch"]
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, a, b)
+    return out
+
+
+class ReachIK:
+    def __init__(self, roll_deg: float = 0.0, limit_ratio: float = 0.95, max_yaw: float = 0.5,
+                 tilt_deg: float = 0.0):
+        self.m = mujoco.MjModel.from_xml_path(str(ROOT / "robots" / "humanoid21" / "scene.xml"))
+        self.d = mujoco.MjData(self.m)
+        m = self.m
+        rb = m.body("racket").id
+        h, t = math.radians(roll_deg) / 2, math.radians(tilt_deg) / 2
+        q = quat_mul(m.body_quat[rb].copy(), np.array([math.cos(t), 0, math.sin(t), 0]))
+        m.body_quat[rb] = quat_mul(q, np.array([math.cos(h), math.sin(h), 0, 0]))
+        mujoco.mj_resetDataKeyframe(m, self.d, m.key("home").id)
+        self.q0 = self.d.qpos.copy()
+        self.site = m.site("racket_center").id
+        j = [m.joint(n).id for n in ARM]
+        self.qadr = np.array([m.jnt_qposadr[i] for i in j])
+        # free joint: x, y translation (dofs 0, 1) and yaw (dof 5, pelvis upright) + the arm
+        self.dadr = np.array([0, 1, 5] + [m.jnt_dofadr[i] for i in j])
+        lo, hi = m.jnt_range[j, 0], m.jnt_range[j, 1]
+        mid, half = (lo + hi) / 2, (hi - lo) / 2 * limit_ratio
+        self.lo, self.hi = mid - half, mid + half
+        self.max_yaw = max_yaw
+
+    def _set(self, xy: np.ndarray, yaw: float, q: np.ndarray) -> None:
+        d = self.d
+        d.qpos[:] = self.q0
+        d.qpos[0:2] = self.q0[0:2] + xy
+        d.qpos[3:7] = quat_mul(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]), self.q0[3:7])
+        d.qpos[self.qadr] = q
+        mujoco.mj_kinematics(self.m, d)
+        mujoco.mj_comPos(self.m, d)
+
+    def solve(self, p_star: np.ndarray, n_star: np.ndarray, starts: int, iters: int,
+              rng: np.random.Generator, w_ori: float = 0.5) -> tuple[float, float]:
+        best = (math.inf, math.inf)
+        jp, jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
+        for s in range(starts):
+            xy = p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2)
+            yaw = 0.0
+            q = self.q0[self.qadr].copy() if s == 0 else rng.uniform(self.lo, self.hi)
+            for _ in range(iters):
+                self._set(xy, yaw, q)
+                p = self.d.site_xpos[self.site]
+                n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+                e = np.concatenate([p_star - p, w_ori * np.cross(n, n_star)])
+                mujoco.mj_jacSite(self.m, self.d, jp, jr, self.site)
+                J = np.vstack([jp[:, self.dadr], w_ori * jr[:, self.dadr]])
+                dq = 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)
+                xy = xy + dq[0:2]
+                yaw = float(np.clip(yaw + dq[2], -self.max_yaw, self.max_yaw))
+                q = np.clip(q + dq[3:], self.lo, self.hi)
+            self._set(xy, yaw, q)
+            p = self.d.site_xpos[self.site]
+            n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+            pe = float(np.linalg.norm(p_star - p))
+            ne = float(math.acos(max(-1.0, min(1.0, float(n @ n_star)))))
+            if pe + 0.5 * ne < best[0] + 0.5 * best[1]:
+                best = (pe, ne)
+        return best
+
+
+def load_targets(path: Path, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    data = torch.load(path, weights_only=True)
+    data = data.get("tensors", data) if isinstance(data, dict) else data
+    pos, quat = data["hit_pos"], data["hit_quat"]
+    idx = torch.randperm(len(pos), generator=torch.Generator().manual_seed(seed))[:n]
+    w, x, y, z = quat[idx].unbind(-1)
+    normal = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
+    return pos[idx].numpy().astype(float), normal.numpy().astype(float)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--targets", type=int, default=200)
+    ap.add_argument("--dataset", default=str(ROOT / "data" / "targets_seed1_n2000000.pt"))
+    ap.add_argument("--roll", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--tilt", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--starts", type=int, default=6)
+    ap.add_argument("--iters", type=int, default=150)
+    ap.add_argument("--pos-tol", type=float, default=0.05)
+    ap.add_argument("--ori-tol", type=float, default=0.1)
+    ap.add_argument("--limit-ratio", type=float, default=0.95)
+    ap.add_argument("--max-yaw", type=float, default=0.5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    pos, normal = load_targets(Path(a.dataset), a.targets, a.seed)
+    rows = []
+    for tilt, roll in [(t, r) for t in a.tilt for r in a.roll]:
+        ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt)
+        rng = np.random.default_rng(a.seed)
+        err = np.array([ik.solve(p, nn, a.starts, a.iters, rng) for p, nn in zip(pos, normal)])
+        ok = (err[:, 0] < a.pos_tol) & (err[:, 1] < a.ori_tol)
+        rows.append({"tilt_deg": tilt, "roll_deg": roll, "reachable": float(ok.mean()),
+                     "pos_err_p50_m": float(np.median(err[:, 0])),
+                     "ori_err_p50_rad": float(np.median(err[:, 1])),
+                     "pos_err_p90_m": float(np.percentile(err[:, 0], 90)),
+                     "ori_err_p90_rad": float(np.percentile(err[:, 1], 90))})
+        r = rows[-1]
+        print(f"tilt {tilt:+6.1f} roll {roll:+6.1f} deg: reachable {100 * r['reachable']:5.1f} % of {a.targets}; "
+              f"pos err p50/p90 {r['pos_err_p50_m']:.3f}/{r['pos_err_p90_m']:.3f} m, normal err "
+              f"p50/p90 {r['ori_err_p50_rad']:.3f}/{r['ori_err_p90_rad']:.3f} rad", flush=True)
+    if a.out:
+        Path(a.out).write_text(json.dumps({"args": vars(a), "rows": rows}, indent=2))
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -340,3 +340,22 @@ def test_mujoco_warp_accepts_model(model: mujoco.MjModel) -> None:
     with wp.ScopedDevice("cpu"):
         mw = mjw.put_model(model)
     assert mw.nu == 21 and mw.nsensor == model.nsensor
+
+
+def test_robot_files_are_well_formed_and_their_hash_ignores_comments(tmp_path) -> None:
+    """MuJoCo's parser accepts some malformed XML (e.g. '--' inside a comment); the robot's hash
+    (recorded in checkpoints) parses strictly, and a comment edit must not change it while a
+    value edit must."""
+    import xml.etree.ElementTree as ET
+
+    for path in (rs.ROBOT_XML, rs.SCENE_XML):
+        ET.parse(path)  # raises on malformed XML
+    text = rs.ROBOT_XML.read_text()
+    commented = tmp_path / "commented.xml"
+    commented.write_text(text.replace("<mujoco", "<!-- a new comment -->\n<mujoco", 1))
+    changed = tmp_path / "changed.xml"
+    changed.write_text(text.replace('iterations="10"', 'iterations="11"', 1))
+    base = rs.mjcf_files_sha256(rs.ROBOT_XML, rs.SCENE_XML)
+    assert base == rs.robot_files_sha256()
+    assert rs.mjcf_files_sha256(commented, rs.SCENE_XML) == base
+    assert rs.mjcf_files_sha256(changed, rs.SCENE_XML) != base

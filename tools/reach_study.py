@@ -1,6 +1,8 @@
 """Can the racket reach the hit targets at all? A kinematic study of the MJCF's racket mount.
 
-    python tools/reach_study.py --targets 200 --roll 0 45 90 -45 -90
+    python tools/reach_study.py --targets 300 --limit-ratio 0.9 --seed 3            # the MJCF's mount
+    python tools/reach_study.py --base-xyaxes 0.8776 0.4794 0 0.4794 -0.8776 0 \
+        --tilt 0 -25 --roll 0 -15 --targets 300 --limit-ratio 0.9 --seed 3        # v1 and turns of it
 
 For each of ``--targets`` held-out hit targets (position height and racket normal n*, from the
 dataset) it solves a damped-least-squares IK over what the policy can move to place the racket:
@@ -13,9 +15,11 @@ centre within ``--pos-tol`` m and its face normal within ``--ori-tol`` rad of n*
 ``--roll`` turns the racket in the hand about its own shaft axis (degrees, applied to the
 compiled model, the file is not changed): the racket centre stays where it is, only the face
 normal turns. ``--tilt`` turns it first about its own y-axis at the grip (a fixed "wrist
-cock"): 0 is the MJCF's mount (shaft perpendicular to the forearm, face normal along it), -90
-puts the shaft along the forearm with the face normal across it. Every (tilt, roll) pair is
-tried: this is what a fixed grip without a wrist decides. Kinematics only (no balance,
+cock"). Both turn the MJCF's mount, or ``--base-xyaxes`` (the racket body's ``xyaxes`` in the
+forearm frame) instead: the v1 mount is ``--base-xyaxes 0.8776 0.4794 0 0.4794 -0.8776 0``
+(shaft perpendicular to the forearm, face normal along it; tilt -90 would put the shaft along
+the forearm), and v2, today's MJCF, is v1 with tilt -25 and roll -15. Every (tilt, roll) pair
+is tried: this is what a fixed grip without a wrist decides. Kinematics only (no balance,
 no speed), so a reachable pose is necessary for a hit, not sufficient.
 """
 
@@ -30,6 +34,8 @@ import mujoco
 import numpy as np
 import torch
 
+from badminton_rl.math3d import quat_axis
+
 ROOT = Path(__file__).resolve().parents[1]
 ARM = ["waist_yaw", "right_shoulder_pitch", "right_shoulder_roll", "right_shoulder_yaw",
        "right_elbow_pitch"]
@@ -41,15 +47,28 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def xyaxes_quat(xyaxes: list[float]) -> np.ndarray:
+    """The quaternion of an MJCF ``xyaxes`` frame (x, y given; z = x cross y)."""
+    x, y = np.asarray(xyaxes[:3], float), np.asarray(xyaxes[3:], float)
+    x /= np.linalg.norm(x)
+    y -= (y @ x) * x
+    y /= np.linalg.norm(y)
+    mat = np.stack([x, y, np.cross(x, y)], axis=1)  # columns: the frame's axes
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat.reshape(-1))
+    return q
+
+
 class ReachIK:
     def __init__(self, roll_deg: float = 0.0, limit_ratio: float = 0.95, max_yaw: float = 0.5,
-                 tilt_deg: float = 0.0):
+                 tilt_deg: float = 0.0, base_xyaxes: list[float] | None = None):
         self.m = mujoco.MjModel.from_xml_path(str(ROOT / "robots" / "humanoid21" / "scene.xml"))
         self.d = mujoco.MjData(self.m)
         m = self.m
         rb = m.body("racket").id
+        base = m.body_quat[rb].copy() if base_xyaxes is None else xyaxes_quat(base_xyaxes)
         h, t = math.radians(roll_deg) / 2, math.radians(tilt_deg) / 2
-        q = quat_mul(m.body_quat[rb].copy(), np.array([math.cos(t), 0, math.sin(t), 0]))
+        q = quat_mul(base, np.array([math.cos(t), 0, math.sin(t), 0]))
         m.body_quat[rb] = quat_mul(q, np.array([math.cos(h), math.sin(h), 0, 0]))
         mujoco.mj_resetDataKeyframe(m, self.d, m.key("home").id)
         self.q0 = self.d.qpos.copy()
@@ -106,8 +125,7 @@ def load_targets(path: Path, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]
     data = data.get("tensors", data) if isinstance(data, dict) else data
     pos, quat = data["hit_pos"], data["hit_quat"]
     idx = torch.randperm(len(pos), generator=torch.Generator().manual_seed(seed))[:n]
-    w, x, y, z = quat[idx].unbind(-1)
-    normal = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
+    normal = quat_axis(quat[idx], 2)  # n*: the target frame's z-axis
     return pos[idx].numpy().astype(float), normal.numpy().astype(float)
 
 
@@ -117,6 +135,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--dataset", default=str(ROOT / "data" / "targets_seed1_n2000000.pt"))
     ap.add_argument("--roll", type=float, nargs="+", default=[0.0])
     ap.add_argument("--tilt", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--base-xyaxes", type=float, nargs=6, default=None,
+                    help="mount to turn instead of the MJCF's (6 numbers, MJCF xyaxes)")
     ap.add_argument("--starts", type=int, default=6)
     ap.add_argument("--iters", type=int, default=150)
     ap.add_argument("--pos-tol", type=float, default=0.05)
@@ -129,7 +149,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     pos, normal = load_targets(Path(a.dataset), a.targets, a.seed)
     rows = []
     for tilt, roll in [(t, r) for t in a.tilt for r in a.roll]:
-        ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt)
+        ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt, a.base_xyaxes)
         rng = np.random.default_rng(a.seed)
         err = np.array([ik.solve(p, nn, a.starts, a.iters, rng) for p, nn in zip(pos, normal)])
         ok = (err[:, 0] < a.pos_tol) & (err[:, 1] < a.ori_tol)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -22,15 +23,21 @@ ROBOT_XML = ROBOT_DIR / "humanoid21.xml"
 SCENE_XML = ROBOT_DIR / "scene.xml"  # what the simulator loads: robot + floor + contact sensors
 
 
+def mjcf_files_sha256(*paths: str | Path) -> str:
+    """First 16 hex digits of the SHA-256 of the MJCF files' canonical XML (C14N 2.0, comments
+    and whitespace-only text dropped), so editing a comment does not change it."""
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(ET.canonicalize(from_file=str(path), strip_text=True).encode())
+    return h.hexdigest()[:16]
+
+
 @lru_cache(maxsize=1)
 def robot_files_sha256() -> str:
-    """First 16 hex digits of the SHA-256 of ``humanoid21.xml`` + ``scene.xml``: recorded in each
-    stage of a checkpoint, so a policy run on a changed robot (e.g. another racket mount) is
-    noticed (``badminton_rl.eval`` warns)."""
-    h = hashlib.sha256()
-    for path in (ROBOT_XML, SCENE_XML):
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
+    """:func:`mjcf_files_sha256` of ``humanoid21.xml`` + ``scene.xml``: recorded in each stage of
+    a checkpoint, so a policy run on a changed robot (e.g. another racket mount) is noticed
+    (``badminton_rl.eval`` warns, a resume starts a new stage record)."""
+    return mjcf_files_sha256(ROBOT_XML, SCENE_XML)
 
 _LEG = ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll")
 _ARM = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow_pitch")

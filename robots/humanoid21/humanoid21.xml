@@ -220,8 +220,8 @@
                   toward the elbow) and then by -15 deg about its shaft. Why: with v1 only ~46 %
                   of the dataset's hit targets (position and face normal n*, mostly upward) are
                   kinematically reachable with every joint inside 90 % of its range; with v2 97 %
-                  (`python tools/reach_study.py --targets 300 --tilt 0 -25 --roll 0 -15
-                  --limit-ratio 0.9 --seed 3`, README.md "Racket mount").
+                  (tools/reach_study.py; the command and the table are in README.md,
+                  "Racket mount").
                   Forearm frame: x = (0.7954, 0.4345, -0.4226), z = (-0.2342, -0.4228, -0.8754).
                   0.67 m long: butt at x = -0.08, throat at 0.36, head centre at 0.475, tip at 0.59.
                 -->

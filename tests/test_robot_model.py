@@ -140,7 +140,7 @@ def _reach_study():
 def test_racket_reaches_the_dataset_targets(small_dataset_path) -> None:
     """The mount decides whether a wristless arm can present the face the targets ask for:
     >= 90 % of sampled hit targets (position and mostly-upward normal n*) are reachable within
-    5 cm and 0.1 rad with every joint inside 90 % of its range (v1 mount: ~46 %)."""
+    5 cm and 0.1 rad with every joint inside 90 % of its range (v1 mount: ~47 %)."""
     rows = _reach_study().main(["--dataset", str(small_dataset_path), "--targets", "40",
                                 "--limit-ratio", "0.9", "--seed", "3"])
     assert rows[0]["reachable"] >= 0.9, rows

@@ -7,7 +7,9 @@
 For each of ``--targets`` held-out hit targets (position height and racket normal n*, from the
 dataset) it solves a damped-least-squares IK over what the policy can move to place the racket:
 the pelvis position in the plane (footwork), the pelvis yaw within ``--max-yaw`` of facing the
-net, the waist yaw and the right arm's four joints, with the legs at the home stance and every
+net, the waist yaw and the right arm's four joints, with the legs at the home stance (with
+``--drop``/``--lean`` each solution is then refined with the pelvis also lowered and pitched,
+as a crouch or a lean might; the better of the two counts) and every
 joint kept inside ``--limit-ratio`` of its range (the share that the ``dof_pos_limit`` cost
 leaves free). A target counts as reachable when the best of ``--starts`` solves puts the racket
 centre within ``--pos-tol`` m and its face normal within ``--ori-tol`` rad of n*.
@@ -61,7 +63,8 @@ def xyaxes_quat(xyaxes: list[float]) -> np.ndarray:
 
 class ReachIK:
     def __init__(self, roll_deg: float = 0.0, limit_ratio: float = 0.95, max_yaw: float = 0.5,
-                 tilt_deg: float = 0.0, base_xyaxes: list[float] | None = None):
+                 tilt_deg: float = 0.0, base_xyaxes: list[float] | None = None,
+                 drop: float = 0.0, lean: float = 0.0):
         self.m = mujoco.MjModel.from_xml_path(str(ROOT / "robots" / "humanoid21" / "scene.xml"))
         self.d = mujoco.MjData(self.m)
         m = self.m
@@ -75,48 +78,78 @@ class ReachIK:
         self.site = m.site("racket_center").id
         j = [m.joint(n).id for n in ARM]
         self.qadr = np.array([m.jnt_qposadr[i] for i in j])
-        # free joint: x, y translation (dofs 0, 1) and yaw (dof 5, pelvis upright) + the arm
-        self.dadr = np.array([0, 1, 5] + [m.jnt_dofadr[i] for i in j])
+        self.arm_dofs = [m.jnt_dofadr[i] for i in j]
         lo, hi = m.jnt_range[j, 0], m.jnt_range[j, 1]
         mid, half = (lo + hi) / 2, (hi - lo) / 2 * limit_ratio
         self.lo, self.hi = mid - half, mid + half
-        self.max_yaw = max_yaw
+        self.max_yaw, self.drop, self.lean = max_yaw, drop, lean
 
-    def _set(self, xy: np.ndarray, yaw: float, q: np.ndarray) -> None:
+    def _set(self, base: dict, q: np.ndarray) -> None:
         d = self.d
         d.qpos[:] = self.q0
-        d.qpos[0:2] = self.q0[0:2] + xy
-        d.qpos[3:7] = quat_mul(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]), self.q0[3:7])
+        d.qpos[0:2] = self.q0[0:2] + base["xy"]
+        d.qpos[2] = self.q0[2] + base["z"]
+        yaw, pitch = base["yaw"], base["pitch"]
+        quat = quat_mul(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]), self.q0[3:7])
+        d.qpos[3:7] = quat_mul(quat, np.array([math.cos(pitch / 2), 0, math.sin(pitch / 2), 0]))
         d.qpos[self.qadr] = q
         mujoco.mj_kinematics(self.m, d)
         mujoco.mj_comPos(self.m, d)
 
-    def solve(self, p_star: np.ndarray, n_star: np.ndarray, starts: int, iters: int,
-              rng: np.random.Generator, w_ori: float = 0.5) -> tuple[float, float]:
-        best = (math.inf, math.inf)
+    def _errors(self, p_star: np.ndarray, n_star: np.ndarray) -> tuple[float, float]:
+        p = self.d.site_xpos[self.site]
+        n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+        return (float(np.linalg.norm(p_star - p)),
+                float(math.acos(max(-1.0, min(1.0, float(n @ n_star))))))
+
+    def _descend(self, base: dict, q: np.ndarray, p_star, n_star, iters: int, legs: bool,
+                 w_ori: float) -> tuple[dict, np.ndarray]:
+        """Damped least squares over the pelvis (free joint dofs: x, y (0, 1), yaw (5); with
+        ``legs`` also height (2) and pitch about its own y (4), standing in for a crouch and a
+        lean, bounded by ``drop`` (m, down only) and ``lean`` (rad)) and the arm."""
+        dofs = [0, 1] + ([2, 4] if legs else []) + [5]
+        cols = np.array(dofs + self.arm_dofs)
+        nb = len(dofs)
         jp, jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
-        for s in range(starts):
-            xy = p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2)
-            yaw = 0.0
-            q = self.q0[self.qadr].copy() if s == 0 else rng.uniform(self.lo, self.hi)
-            for _ in range(iters):
-                self._set(xy, yaw, q)
-                p = self.d.site_xpos[self.site]
-                n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
-                e = np.concatenate([p_star - p, w_ori * np.cross(n, n_star)])
-                mujoco.mj_jacSite(self.m, self.d, jp, jr, self.site)
-                J = np.vstack([jp[:, self.dadr], w_ori * jr[:, self.dadr]])
-                dq = 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)
-                xy = xy + dq[0:2]
-                yaw = float(np.clip(yaw + dq[2], -self.max_yaw, self.max_yaw))
-                q = np.clip(q + dq[3:], self.lo, self.hi)
-            self._set(xy, yaw, q)
+        for _ in range(iters):
+            self._set(base, q)
             p = self.d.site_xpos[self.site]
             n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
-            pe = float(np.linalg.norm(p_star - p))
-            ne = float(math.acos(max(-1.0, min(1.0, float(n @ n_star)))))
-            if pe + 0.5 * ne < best[0] + 0.5 * best[1]:
-                best = (pe, ne)
+            e = np.concatenate([p_star - p, w_ori * np.cross(n, n_star)])
+            mujoco.mj_jacSite(self.m, self.d, jp, jr, self.site)
+            J = np.vstack([jp[:, cols], w_ori * jr[:, cols]])
+            dq = 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)
+            step = dict(zip(dofs, dq[:nb]))
+            base = {"xy": base["xy"] + dq[0:2],
+                    "z": float(np.clip(base["z"] + step.get(2, 0.0), -self.drop, 0.0)),
+                    "pitch": float(np.clip(base["pitch"] + step.get(4, 0.0), -self.lean, self.lean)),
+                    "yaw": float(np.clip(base["yaw"] + step[5], -self.max_yaw, self.max_yaw))}
+            q = np.clip(q + dq[nb:], self.lo, self.hi)
+        self._set(base, q)
+        return base, q
+
+    def solve(self, p_star: np.ndarray, n_star: np.ndarray, starts: int, iters: int,
+              rng: np.random.Generator, w_ori: float = 0.5, pos_tol: float = 0.05,
+              ori_tol: float = 0.1) -> tuple[float, float]:
+        """Best (position error m, normal error rad) over ``starts`` starts: a solution within
+        both tolerances first, then the smaller ``e_pos + 0.5 e_ori``. With ``drop`` or ``lean``
+        each start's legs-at-home solution is refined with the pelvis height and pitch freed
+        too and the better of the two kept, so freeing them never reports less reach."""
+        def key(r: tuple[float, float]) -> tuple[bool, float]:
+            return (not (r[0] < pos_tol and r[1] < ori_tol), r[0] + 0.5 * r[1])
+
+        best = (math.inf, math.inf)
+        legs = self.drop > 0 or self.lean > 0
+        for s in range(starts):
+            base = {"xy": p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2), "z": 0.0,
+                    "pitch": 0.0, "yaw": 0.0}
+            q = self.q0[self.qadr].copy() if s == 0 else rng.uniform(self.lo, self.hi)
+            base, q = self._descend(base, q, p_star, n_star, iters, False, w_ori)
+            results = [self._errors(p_star, n_star)]
+            if legs:
+                self._descend(base, q, p_star, n_star, iters, True, w_ori)
+                results.append(self._errors(p_star, n_star))
+            best = min([best, *results], key=key)
         return best
 
 
@@ -143,15 +176,20 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--ori-tol", type=float, default=0.1)
     ap.add_argument("--limit-ratio", type=float, default=0.95)
     ap.add_argument("--max-yaw", type=float, default=0.5)
+    ap.add_argument("--drop", type=float, default=0.0,
+                    help="also let the pelvis sink up to this much (m): a crouch, for the legs")
+    ap.add_argument("--lean", type=float, default=0.0,
+                    help="also let the pelvis pitch up to this much (rad): a lean")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
     pos, normal = load_targets(Path(a.dataset), a.targets, a.seed)
     rows = []
     for tilt, roll in [(t, r) for t in a.tilt for r in a.roll]:
-        ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt, a.base_xyaxes)
+        ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt, a.base_xyaxes, a.drop, a.lean)
         rng = np.random.default_rng(a.seed)
-        err = np.array([ik.solve(p, nn, a.starts, a.iters, rng) for p, nn in zip(pos, normal)])
+        err = np.array([ik.solve(p, nn, a.starts, a.iters, rng, pos_tol=a.pos_tol,
+                                 ori_tol=a.ori_tol) for p, nn in zip(pos, normal)])
         ok = (err[:, 0] < a.pos_tol) & (err[:, 1] < a.ori_tol)
         rows.append({"tilt_deg": tilt, "roll_deg": roll, "reachable": float(ok.mean()),
                      "pos_err_p50_m": float(np.median(err[:, 0])),

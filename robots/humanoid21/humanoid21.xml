@@ -217,9 +217,9 @@
                   0.5 rad from the elbow's flexion plane toward the body, face normal along the
                   forearm: xyaxes "0.8776 0.4794 0 0.4794 -0.8776 0") turned at the grip by
                   -25 deg about its own y-axis (a fixed wrist cock: the shaft leans 25 deg back
-                  toward the elbow) and then by -15 deg about its shaft. Why: with v1 only ~46 %
+                  toward the elbow) and then by -15 deg about its shaft. Why: with v1 only ~47 %
                   of the dataset's hit targets (position and face normal n*, mostly upward) are
-                  kinematically reachable with every joint inside 90 % of its range; with v2 97 %
+                  kinematically reachable with every joint inside 90 % of its range; with v2 98 %
                   (tools/reach_study.py; the command and the table are in README.md,
                   "Racket mount").
                   Forearm frame: x = (0.7954, 0.4345, -0.4226), z = (-0.2342, -0.4228, -0.8754).

@@ -8,7 +8,6 @@ few worlds on Warp's CPU device and prints what it measures.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -44,10 +43,9 @@ def policy_stage(policy: Path, default: str = "s3") -> str:
     """The last stage the policy was trained in, from the ``metadata.json`` beside it (the
     export writes one), so the demo runs it under the conditions it learned; ``default`` when
     there is no metadata or no stage record."""
-    meta = policy.parent / "metadata.json"
-    if not meta.is_file():
-        return default
-    stages = json.loads(meta.read_text()).get("stages") or []
+    from badminton_rl.rl.export import read_metadata
+
+    stages = read_metadata(policy).get("stages") or []
     return stages[-1].get("stage", default) if stages else default
 
 

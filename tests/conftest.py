@@ -2,12 +2,33 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
+from pathlib import Path
 
 import pytest
 import torch
 
 os.environ.setdefault("WARP_QUIET", "1")
+
+TOOLS = Path(__file__).resolve().parents[1] / "tools"
+
+
+@pytest.fixture(scope="session")
+def load_tool():
+    """``load_tool("name")``: the script ``tools/name.py`` as a module (tools/ is on the path
+    while it loads, so a tool may import another one)."""
+    def load(name: str):
+        sys.path.insert(0, str(TOOLS))
+        try:
+            spec = importlib.util.spec_from_file_location(name, TOOLS / f"{name}.py")
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+        finally:
+            sys.path.remove(str(TOOLS))
+        return mod
+    return load
 
 
 @pytest.fixture(scope="session")

@@ -1,25 +1,8 @@
 """tools/compare_runs.py: the before/after check of issue 8 finds any logged difference."""
 
-import importlib.util
-import sys
-from pathlib import Path
 
-TOOLS = Path(__file__).resolve().parents[1] / "tools"
-
-
-def load():
-    sys.path.insert(0, str(TOOLS))
-    try:
-        spec = importlib.util.spec_from_file_location("compare_runs", TOOLS / "compare_runs.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-    finally:
-        sys.path.remove(str(TOOLS))
-    return mod
-
-
-def test_compare_reports_the_largest_difference_and_skips_timings():
-    cmp = load()
+def test_compare_reports_the_largest_difference_and_skips_timings(load_tool):
+    cmp = load_tool("compare_runs")
     a = {"Train/mean_reward": [(0, 1.0), (1, 2.0)], "Perf/total_fps": [(0, 10.0)],
          "Loss/value": [(0, 0.5)], "Train/mean_reward/time": [(3, 1.0)]}
     b = {"Train/mean_reward": [(0, 1.0), (1, 2.5)], "Perf/total_fps": [(0, 99.0)],

@@ -6,16 +6,11 @@ accepts the model (``put_model`` on Warp's CPU device).
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
 
 from badminton_rl.sim import robot_spec as rs
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -130,18 +125,11 @@ def test_joint_ranges_plausible_and_mirrored(model: mujoco.MjModel) -> None:
     assert rng["right_shoulder_roll"][0] <= -2.0
 
 
-def _reach_study():
-    spec = importlib.util.spec_from_file_location("reach_study", ROOT / "tools" / "reach_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_racket_reaches_the_dataset_targets(small_dataset_path) -> None:
+def test_racket_reaches_the_dataset_targets(small_dataset_path, load_tool) -> None:
     """The mount decides whether a wristless arm can present the face the targets ask for:
     >= 90 % of sampled hit targets (position and mostly-upward normal n*) are reachable within
     5 cm and 0.1 rad with every joint inside 90 % of its range (v1 mount: ~47 %)."""
-    rows = _reach_study().main(["--dataset", str(small_dataset_path), "--targets", "40",
+    rows = load_tool("reach_study").main(["--dataset", str(small_dataset_path), "--targets", "40",
                                 "--limit-ratio", "0.9", "--seed", "3"])
     assert rows[0]["reachable"] >= 0.9, rows
 

@@ -1,7 +1,6 @@
 """Every stage config composes with Hydra and lists exactly the terms and weights of Table V
 (plus our one addition, S2's dense ``racket_approach``, which S3 drops with the other shaping)."""
 
-import importlib.util
 import warnings
 from pathlib import Path
 
@@ -107,10 +106,8 @@ def test_stage_group_selected_directly():
     assert cfg.stage.rewards.target_approach.weight is None
 
 
-def test_list_terms_prints_the_table(capsys):
-    spec = importlib.util.spec_from_file_location("list_terms", ROOT / "tools" / "list_terms.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+def test_list_terms_prints_the_table(capsys, load_tool):
+    tool = load_tool("list_terms")
     assert tool.main(["stage=s3"]) == 0
     out = capsys.readouterr().out
     assert "stage s3: 21 terms" in out

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from badminton_rl.rl.export import read_metadata
 from badminton_rl.sim.robot_spec import robot_files_sha256
 from badminton_rl.train import compose_config
 
@@ -53,8 +54,7 @@ def main(argv: list[str] | None = None) -> dict:
     path = Path(a.policy)
     if not path.is_file():
         raise SystemExit(f"policy file not found: {path}")
-    meta_path = path.with_name("metadata.json")
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    meta = read_metadata(path)
     mismatch = robot_mismatch(meta)
     if mismatch:
         print(f"[eval] warning: {mismatch}", flush=True)

@@ -18,8 +18,8 @@ from ..math3d import angle_between, quat_axis
 from ..mdp.state import MdpState
 from .registry import reward_term
 
-__all__ = ["SPEED_CREDIT", "hold", "racket_approach", "racket_errors", "swing", "swing_reward",
-           "y_align"]
+__all__ = ["SPEED_CREDIT", "hold", "precision_kernel", "racket_approach", "racket_errors", "swing",
+           "swing_reward", "y_align"]
 
 SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
 
@@ -37,6 +37,14 @@ def racket_errors(racket_pos: torch.Tensor, racket_quat: torch.Tensor,
         "speed": racket_vel.norm(dim=-1),
         "speed_normal": (racket_vel * n_star).sum(-1),
     }
+
+
+def precision_kernel(pos_err: torch.Tensor, ori_err: torch.Tensor,
+                     sigma_p: float | torch.Tensor, sigma_r: float | torch.Tensor) -> torch.Tensor:
+    """The paper's hitting-precision factor ``exp(-e_pos^2 / sigma_p) * exp(-e_ori / sigma_r)``
+    (``sigma_p`` m^2, ``sigma_r`` rad), in (0, 1]; shared by :func:`swing_reward` and
+    :func:`racket_approach`."""
+    return torch.exp(-pos_err.square() / sigma_p) * torch.exp(-ori_err / sigma_r)
 
 
 def swing_reward(racket_pos: torch.Tensor, racket_quat: torch.Tensor, racket_vel: torch.Tensor,
@@ -58,7 +66,7 @@ def swing_reward(racket_pos: torch.Tensor, racket_quat: torch.Tensor, racket_vel
     """
     e = racket_errors(racket_pos, racket_quat, racket_vel, target_pos, target_quat)
     v_n = torch.clamp(e["speed_normal"], min=0.0)
-    precision = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
+    precision = precision_kernel(e["pos_err"], e["ori_err"], sigma_p, sigma_r)
     return precision + SPEED_CREDIT * (1.0 - torch.exp(-v_n / sigma_v))
 
 
@@ -101,7 +109,7 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
     if lead_speed != 0.0:
         aim = aim - quat_axis(s.target.quat_w, 2) * (lead_speed * t.clamp(min=0.0)).unsqueeze(-1)
     e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w, aim, s.target.quat_w)
-    r = torch.exp(-e["pos_err"].square() / sigma_p) * torch.exp(-e["ori_err"] / sigma_r)
+    r = precision_kernel(e["pos_err"], e["ori_err"], sigma_p, sigma_r)
     active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
     return torch.where(active, r, torch.zeros_like(r))
 

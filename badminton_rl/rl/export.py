@@ -40,6 +40,13 @@ def actor_from_checkpoint(data: dict) -> MLPModel:
     return actor
 
 
+def read_metadata(policy_path: str | os.PathLike) -> dict[str, Any]:
+    """The ``metadata.json`` that :func:`export` wrote beside a policy file; ``{}`` when there
+    is none (a policy from elsewhere)."""
+    path = Path(policy_path).with_name("metadata.json")
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
 def config_hash(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -21,7 +21,8 @@ critic:
   activation: elu
   obs_normalization: true
 algorithm:
-  class_name: rsl_rl.algorithms.PPO
+  class_name: badminton_rl.rl.ppo.SyncFreePPO  # rsl-rl's PPO, update without host syncs
+  cuda_graph: true   # on CUDA, the whole update is captured once and replayed (badminton_rl/rl/ppo.py)
   num_learning_epochs: 5
   num_mini_batches: 4
   clip_param: 0.2

@@ -1,0 +1,236 @@
+"""rsl-rl's PPO with an update that never waits for the GPU, captured as one CUDA graph.
+
+rsl-rl 5.5.1's ``PPO.update`` runs ``num_learning_epochs x num_mini_batches`` (5 x 4) optimizer
+steps, each a few hundred small kernel launches from Python, and synchronises with the GPU four
+times per mini-batch: the adaptive learning rate compares the KL on the host, and three
+``.item()`` read the losses. The update is therefore bound by the host (on this 2-core CPU the
+update of 4 worlds takes as long as the one of 4096 worlds on an H200: ~0.15-0.2 s).
+
+:class:`SyncFreePPO` computes the same update with everything kept on the device:
+
+* the learning rate is a device tensor (``AdamW(fused=True)`` reads it there), adapted from the
+  KL with ``torch.where`` exactly as rsl-rl's ``if``/``elif`` does (same thresholds and bounds);
+* the losses are summed on the device and read once at the end, with the learning rate;
+* on CUDA (``cuda_graph=True``) the 20 mini-batch steps (forward, KL, learning rate, losses,
+  backward, gradient clipping, AdamW) are captured once as a CUDA graph and replayed with one
+  launch per update; the first update runs eagerly on a side stream and is the graph's warm-up.
+
+Same mini-batches (one ``torch.randperm`` per update, drawn as rsl-rl draws it), same losses,
+same order of operations; the optimizer is AdamW with rsl-rl's hyper-parameters, fused instead of
+for-each (rounding differs at ~1e-7; ``tests/test_ppo_update.py`` holds the weights and losses
+to rsl-rl's update). Unsupported configurations (recurrent models, RND, symmetry, several GPUs)
+use rsl-rl's update unchanged. Select it in ``conf/agent/ppo.yaml``
+(``algorithm.class_name: badminton_rl.rl.ppo.SyncFreePPO``).
+"""
+
+from __future__ import annotations
+
+import torch
+from rsl_rl.algorithms import PPO
+from tensordict import TensorDict
+from torch import nn
+
+__all__ = ["SyncFreePPO"]
+
+_LOSSES = ("value", "surrogate", "entropy")
+_STOCK_FLAGS = {"fused": None, "foreach": None, "capturable": False}
+
+
+def _fused_adamw(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Optimizer:
+    """The same parameters and hyper-parameters in ``AdamW(fused=True)`` with a tensor lr."""
+    if not isinstance(old, torch.optim.AdamW):
+        raise ValueError(f"SyncFreePPO needs algorithm.optimizer: adamw, got {type(old).__name__}")
+    params = [p for g in old.param_groups for p in g["params"]]
+    g = old.param_groups[0]
+    new = torch.optim.AdamW(params, lr=lr, betas=g["betas"], eps=g["eps"],
+                            weight_decay=g["weight_decay"], amsgrad=g["amsgrad"], fused=True,
+                            capturable=lr.device.type == "cuda")  # capture needs the flag
+    if old.state:
+        new.load_state_dict(old.state_dict())
+    return new
+
+
+class SyncFreePPO(PPO):
+    def __init__(self, *args, cuda_graph: bool = True, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.cuda_graph = bool(cuda_graph) and torch.device(self.device).type == "cuda"
+        self._lr = torch.tensor(float(self.learning_rate), dtype=torch.float32, device=self.device)
+        self.optimizer = _fused_adamw(self.optimizer, self._lr)
+        self._sums = torch.zeros(len(_LOSSES), device=self.device)
+        self._buf: dict | None = None  # the rollout, flattened, at fixed addresses
+        self._graph: torch.cuda.CUDAGraph | None = None
+        self._eager_updates = 0
+
+    # ------------------------------------------------------------------ which update
+    def fallback_reason(self) -> str | None:
+        """Why rsl-rl's own update runs instead (None: the sync-free one runs)."""
+        if self.actor.is_recurrent or self.critic.is_recurrent:
+            return "recurrent models"
+        if self.rnd is not None:
+            return "RND"
+        if self.symmetry is not None:
+            return "symmetry augmentation"
+        if self.is_multi_gpu:
+            return "several GPUs (gradients are all-reduced between mini-batch steps)"
+        return None
+
+    def update(self) -> dict[str, float]:
+        if self.fallback_reason() is not None:
+            return super().update()
+        self._stage_rollout()
+        self._lr.fill_(float(self.learning_rate))
+        for group in self.optimizer.param_groups:
+            group["lr"] = self._lr
+        self._sums.zero_()
+        if not self.cuda_graph:
+            self._run_epochs()
+        elif self._graph is None and self._eager_updates == 0:
+            # the first update is the graph's warm-up (lazy optimizer state, cuBLAS workspaces,
+            # autograd's stream set-up), on a side stream as torch.cuda.graph asks
+            side = torch.cuda.Stream()
+            side.wait_stream(torch.cuda.current_stream())
+            with torch.cuda.stream(side):
+                self._run_epochs()
+            torch.cuda.current_stream().wait_stream(side)
+        else:
+            if self._graph is None:
+                self._capture()
+            self._graph.replay()
+        self._eager_updates += 1
+        self._update_normalizers()
+        self.storage.clear()
+        vals = torch.cat([self._sums, self._lr.view(1)]).tolist()  # the update's one host sync
+        self.learning_rate = vals[-1]
+        n = self.num_learning_epochs * self.num_mini_batches
+        return {k: v / n for k, v in zip(_LOSSES, vals[:-1])}
+
+    def _capture(self) -> None:
+        self.optimizer.zero_grad(set_to_none=True)
+        torch.cuda.synchronize()
+        graph = torch.cuda.CUDAGraph()
+        with torch.cuda.graph(graph):
+            self._run_epochs()
+        self._graph = graph
+
+    # ------------------------------------------------------------------ the update's pieces
+    def _stage_rollout(self) -> None:
+        """Copy the rollout into buffers at fixed addresses (the graph reads them) and draw the
+        mini-batch permutation as rsl-rl's ``mini_batch_generator`` does."""
+        st = self.storage
+        n = st.num_envs * st.num_transitions_per_env
+        src = {"obs": {k: st.observations[k].flatten(0, 1) for k in st.observations.keys()},  # noqa: SIM118
+               "actions": st.actions.flatten(0, 1), "values": st.values.flatten(0, 1),
+               "returns": st.returns.flatten(0, 1), "advantages": st.advantages.flatten(0, 1),
+               "old_log_prob": st.actions_log_prob.flatten(0, 1),
+               "old_params": tuple(p.flatten(0, 1) for p in st.distribution_params)}
+        if self._buf is None:
+            self._buf = _clone_tree(src)
+            self._buf["perm"] = torch.empty(n - n % self.num_mini_batches, dtype=torch.long,
+                                            device=self.device)
+        else:
+            _copy_tree(self._buf, src)
+        mb = n // self.num_mini_batches
+        self._buf["perm"].copy_(torch.randperm(self.num_mini_batches * mb, device=self.device))
+
+    def _run_epochs(self) -> None:
+        b = self._buf
+        mb = b["perm"].shape[0] // self.num_mini_batches
+        for _ in range(self.num_learning_epochs):
+            for i in range(self.num_mini_batches):
+                self._mini_batch_step(b["perm"][i * mb:(i + 1) * mb])
+
+    def _adapt_lr(self, kl_mean: torch.Tensor) -> None:
+        """rsl-rl's adaptive schedule, on the device: lr / 1.5 (>= 1e-5) above 2 x the KL
+        target, lr * 1.5 (<= 1e-2) below half of it (and above 0), else unchanged."""
+        lr, d = self._lr, self.desired_kl
+        down = torch.clamp(lr / 1.5, min=1e-5)
+        up = torch.clamp(lr * 1.5, max=1e-2)
+        lr.copy_(torch.where(kl_mean > d * 2.0, down,
+                             torch.where((kl_mean < d / 2.0) & (kl_mean > 0.0), up, lr)))
+
+    def _mini_batch_step(self, idx: torch.Tensor) -> None:
+        """One of rsl-rl's mini-batch steps (``PPO.update``'s loop body, feed-forward case)."""
+        b = self._buf
+        obs = TensorDict({k: v[idx] for k, v in b["obs"].items()}, batch_size=[idx.shape[0]],
+                         device=self.device)
+        actions, values_old, returns = b["actions"][idx], b["values"][idx], b["returns"][idx]
+        advantages, old_log_prob = b["advantages"][idx], b["old_log_prob"][idx]
+        old_params = tuple(p[idx] for p in b["old_params"])
+        if self.normalize_advantage_per_mini_batch:
+            with torch.no_grad():
+                advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        with torch.amp.autocast(device_type=torch.device(self.device).type,
+                                enabled=self.use_mixed_precision, dtype=torch.bfloat16):
+            self.actor(obs, stochastic_output=True)
+            log_prob = self.actor.get_output_log_prob(actions)
+            values = self.critic(obs)
+            params = tuple(self.actor.output_distribution_params)
+            entropy = self.actor.output_entropy
+            if self.desired_kl is not None and self.schedule == "adaptive":
+                with torch.no_grad():
+                    self._adapt_lr(self.actor.get_kl_divergence(old_params, params).mean())
+            adv = torch.squeeze(advantages)
+            ratio = torch.exp(log_prob - torch.squeeze(old_log_prob))
+            surrogate = torch.max(-adv * ratio, -adv * torch.clamp(
+                ratio, 1.0 - self.clip_param, 1.0 + self.clip_param)).mean()
+            if self.use_clipped_value_loss:
+                clipped = values_old + (values - values_old).clamp(-self.clip_param, self.clip_param)
+                value_loss = torch.max((values - returns).pow(2), (clipped - returns).pow(2)).mean()
+            else:
+                value_loss = (returns - values).pow(2).mean()
+            loss = surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        with torch.no_grad():
+            self._sums += torch.stack([value_loss.detach(), surrogate.detach(),
+                                       entropy.mean().detach()]).float()
+
+    def _update_normalizers(self) -> None:
+        """rsl-rl's normaliser update, keeping each ``_std`` buffer at its address (rsl-rl
+        assigns a new tensor, which a captured graph would not see)."""
+        obs = self.storage.observations.flatten(0, 1)
+        for model in (self.actor, self.critic):
+            norm = getattr(model, "obs_normalizer", None)
+            old = getattr(norm, "_std", None)
+            model.update_normalization(obs)
+            if isinstance(old, torch.Tensor) and norm._std is not old:
+                old.copy_(norm._std)
+                norm._std = old
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self) -> dict:
+        data = super().save()
+        for group in data["optimizer_state_dict"]["param_groups"]:
+            # as rsl-rl's optimizer saves it (a plain float lr, no fused/capturable flags), so
+            # that either PPO class reads the checkpoint on either device
+            group.update(lr=float(group["lr"]), **_STOCK_FLAGS)
+        return data
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        out = super().load(loaded_dict, load_cfg, strict)
+        self.learning_rate = float(self.learning_rate)
+        for group in self.optimizer.param_groups:  # load_state_dict took the saved flags
+            group.update(fused=True, foreach=None, capturable=self._lr.device.type == "cuda")
+        return out
+
+
+def _clone_tree(x):
+    if isinstance(x, dict):
+        return {k: _clone_tree(v) for k, v in x.items()}
+    if isinstance(x, tuple):
+        return tuple(_clone_tree(v) for v in x)
+    return x.detach().clone()
+
+
+def _copy_tree(dst, src) -> None:
+    if isinstance(dst, dict):
+        for k, v in src.items():
+            _copy_tree(dst[k], v)
+    elif isinstance(dst, tuple):
+        for d, s in zip(dst, src):
+            _copy_tree(d, s)
+    else:
+        dst.copy_(src)

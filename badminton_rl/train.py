@@ -43,8 +43,8 @@ def agent_cfg(cfg: DictConfig) -> dict:
 
 def apply_backend_flags(cfg: DictConfig) -> None:
     """Process-wide torch switches from the config (``tf32``: TF32 matmuls on NVIDIA GPUs for
-    the policy/critic MLPs and the PPO update; off by default, see BENCHMARKS.md)."""
-    tf32 = bool(cfg.get("tf32", False))
+    the float32 policy/critic MLPs and the PPO update; on by default, see BENCHMARKS.md)."""
+    tf32 = bool(cfg.get("tf32", True))
     torch.backends.cuda.matmul.allow_tf32 = tf32
     torch.backends.cudnn.allow_tf32 = tf32
 

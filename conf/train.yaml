@@ -18,7 +18,9 @@ resume: null          # path of a checkpoint to continue from (weights, optimize
 resume_reset_optimizer: false  # start a new stage with fresh optimizer state
 run_name: ${stage.name}
 save_interval: 50     # iterations between checkpoints (plus one at the end)
-tf32: false           # TF32 matmuls on NVIDIA GPUs (MLPs, PPO update): faster, ~1e-3 relative matmul error
+tf32: true            # TF32 matmuls on NVIDIA GPUs (float32 MLPs, PPO update; physics and the float64 EKF
+                      # untouched): learn 0.14 -> 0.10 s per iteration on an H100 (BENCHMARKS.md); ~1e-3
+                      # relative matmul error; false for exact float32
 
 hydra:
   run:

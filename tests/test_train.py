@@ -203,9 +203,10 @@ def test_tf32_switch_follows_the_config():
     from badminton_rl.train import apply_backend_flags
 
     try:
-        apply_backend_flags(compose_train(["tf32=true"]))
+        apply_backend_flags(compose_train([]))  # the default: on
         assert torch.backends.cuda.matmul.allow_tf32 and torch.backends.cudnn.allow_tf32
-        apply_backend_flags(compose_train([]))
-        assert not torch.backends.cuda.matmul.allow_tf32
-    finally:
+        apply_backend_flags(compose_train(["tf32=false"]))
+        assert not torch.backends.cuda.matmul.allow_tf32 and not torch.backends.cudnn.allow_tf32
+    finally:  # torch's defaults
         torch.backends.cuda.matmul.allow_tf32 = False
+        torch.backends.cudnn.allow_tf32 = True

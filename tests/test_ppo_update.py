@@ -148,7 +148,7 @@ def test_agent_config_selects_it():
 def test_cuda_graph_update_matches_eager_on_gpu():
     if not torch.cuda.is_available():
         pytest.skip("needs CUDA")  # deselected by the marker on CPU machines anyway
-    ref, ours = _pair(1e-3, "cuda")
+    _, ours = _pair(1e-3, "cuda")
     eager = copy.deepcopy(ours)
     eager.cuda_graph = False
     a, b = _updates(eager, 4, "cuda"), _updates(ours, 4, "cuda")  # ours: warm-up, capture, replays

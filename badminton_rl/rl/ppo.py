@@ -16,7 +16,7 @@ update of 4 worlds takes as long as the one of 4096 worlds on an H200: ~0.15-0.2
   launch per update; the first update runs eagerly on a side stream and is the graph's warm-up.
 
 Same mini-batches (one ``torch.randperm`` per update, drawn as rsl-rl draws it), same losses,
-same order of operations; the optimizer is AdamW with rsl-rl's hyper-parameters, fused instead of
+same order of operations; the optimizer is rsl-rl's (Adam or AdamW, same hyper-parameters), fused instead of
 for-each (rounding differs at ~1e-7; ``tests/test_ppo_update.py`` holds the weights and losses
 to rsl-rl's update). Unsupported configurations (recurrent models, RND, symmetry, several GPUs)
 use rsl-rl's update unchanged. Select it in ``conf/agent/ppo.yaml``
@@ -36,13 +36,14 @@ _LOSSES = ("value", "surrogate", "entropy")
 _STOCK_FLAGS = {"fused": None, "foreach": None, "capturable": False}
 
 
-def _fused_adamw(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Optimizer:
-    """The same parameters and hyper-parameters in ``AdamW(fused=True)`` with a tensor lr."""
-    if not isinstance(old, torch.optim.AdamW):
-        raise ValueError(f"SyncFreePPO needs algorithm.optimizer: adamw, got {type(old).__name__}")
+def _fused_adam(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Optimizer:
+    """The same parameters and hyper-parameters in a fused Adam/AdamW with a tensor lr."""
+    cls = type(old)
+    if cls not in (torch.optim.Adam, torch.optim.AdamW):
+        raise TypeError(f"SyncFreePPO needs algorithm.optimizer adam or adamw, got {cls.__name__}")
     params = [p for g in old.param_groups for p in g["params"]]
     g = old.param_groups[0]
-    new = torch.optim.AdamW(params, lr=lr, betas=g["betas"], eps=g["eps"],
+    new = cls(params, lr=lr, betas=g["betas"], eps=g["eps"],
                             weight_decay=g["weight_decay"], amsgrad=g["amsgrad"], fused=True,
                             capturable=lr.device.type == "cuda")  # capture needs the flag
     if old.state:
@@ -55,7 +56,7 @@ class SyncFreePPO(PPO):
         super().__init__(*args, **kwargs)
         self.cuda_graph = bool(cuda_graph) and torch.device(self.device).type == "cuda"
         self._lr = torch.tensor(float(self.learning_rate), dtype=torch.float32, device=self.device)
-        self.optimizer = _fused_adamw(self.optimizer, self._lr)
+        self.optimizer = _fused_adam(self.optimizer, self._lr)
         self._sums = torch.zeros(len(_LOSSES), device=self.device)
         self._buf: dict | None = None  # the rollout, flattened, at fixed addresses
         self._graph: torch.cuda.CUDAGraph | None = None

@@ -53,9 +53,11 @@ def env_zero_policy(env, steps: int) -> float:
     return steps * env.num_envs / (time.perf_counter() - t0)
 
 
-def ppo_iterations(env, agent: dict, iters: int) -> dict:
+def ppo_iterations(env, agent: dict, iters: int, resume: str | None = None) -> dict:
     """The training loop itself (``BadmintonRunner.learn``, logging to a temporary folder as a
-    training run does), one warm-up iteration, then ``iters`` timed ones."""
+    training run does), one warm-up iteration, then ``iters`` timed ones; from the weights of
+    ``resume`` if given (a trained policy stands and moves less than a fresh one, which the
+    solver's cost depends on)."""
     import tempfile
 
     from badminton_rl.rl.rollout_timer import RolloutTimer
@@ -63,6 +65,8 @@ def ppo_iterations(env, agent: dict, iters: int) -> dict:
 
     with tempfile.TemporaryDirectory() as log_dir:
         runner = BadmintonRunner(env, copy.deepcopy(agent), log_dir=log_dir, device=str(env.device))
+        if resume:
+            runner.load(resume)
         runner.learn(1)  # warm-up: allocations, autotuning, the env's graph capture
         runner.iteration_times.clear()
         runner.rollout_timer = RolloutTimer(runner.device, enabled=True)
@@ -90,6 +94,9 @@ def main() -> None:
     ap.add_argument("--env-steps", type=int, default=100)
     ap.add_argument("--ppo-iters", type=int, default=3)
     ap.add_argument("--skip-ppo", action="store_true")
+    ap.add_argument("--resume", default=None,
+                    help="(c) from this checkpoint's weights instead of a fresh policy (the "
+                         "stage must match it, e.g. stage=s2 for checkpoints/s2_it2401_h200.pt)")
     ap.add_argument("--nproc", type=int, nargs="+", default=None,
                     help="multi-GPU mode: end-to-end env steps/s with N = these processes "
                          "(torchrun, one GPU and the first --nworld worlds each, --ppo-iters "
@@ -131,7 +138,7 @@ def main() -> None:
                "raw_control_steps_per_s": raw / dec, "env_zero_policy_steps_per_s": zero,
                "env_over_raw": zero / (raw / dec)}
         if not a.skip_ppo:
-            ppo = ppo_iterations(env, agent_cfg(cfg), a.ppo_iters)
+            ppo = ppo_iterations(env, agent_cfg(cfg), a.ppo_iters, a.resume)
             row.update({f"ppo_{k}": v for k, v in ppo.items()})
             row["ppo_over_env"] = ppo["env_steps_per_s"] / zero
             row["ppo_over_raw"] = ppo["env_steps_per_s"] / (raw / dec)
@@ -163,7 +170,7 @@ def main() -> None:
                   + f" (the env with zero actions, (b): {zero_ms:.2f})")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"device": gpu, "date": time.strftime("%Y-%m-%d"),
-                                       "rows": rows}, indent=2))
+                                       "resume": a.resume, "rows": rows}, indent=2))
     print(f"wrote {a.out}")
 
 

@@ -66,8 +66,10 @@ def apply(model: mujoco.MjModel, setting: dict) -> mujoco.MjModel:
     return m
 
 
-def record(worlds: int, steps: int, zero: bool, policy_path: str, overrides: list[str]) -> tuple:
-    """The env's trajectory: arrays ``(steps, worlds, n)`` of qpos, qvel, ctrl, warm start."""
+def record(worlds: int, steps: int, zero: bool, policy_path: str, overrides: list[str],
+           noise: float = 0.0) -> tuple:
+    """The env's trajectory: arrays ``(steps, worlds, n)`` of qpos, qvel, ctrl, warm start;
+    ``noise`` > 0 adds Gaussian action noise of that std (1.0: a fresh PPO policy's)."""
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
     from badminton_rl.train import compose_config
@@ -81,11 +83,14 @@ def record(worlds: int, steps: int, zero: bool, policy_path: str, overrides: lis
 
     warm = wp.to_torch(sim.d.qacc_warmstart)
     rec = {"qpos": [], "qvel": [], "ctrl": [], "warm": []}
+    gen = torch.Generator().manual_seed(0)
     obs = env.get_observations()
     with torch.inference_mode():
         for i in range(steps):
             act = (torch.zeros(env.num_envs, env.num_actions) if policy is None
                    else policy(obs["policy"]))
+            if noise > 0:
+                act = act + noise * torch.randn(act.shape, generator=gen)
             obs, *_ = env.step(act)
             if i % 10 == 0:
                 print(f"[solver_study] recorded {i}/{steps} control steps", flush=True)
@@ -142,6 +147,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="policies/target_known/policy.pt")
     ap.add_argument("--zero", action="store_true", help="zero actions instead of the policy")
+    ap.add_argument("--noise", type=float, default=0.0,
+                    help="add Gaussian action noise of this std (--zero --noise 1.0: a fresh "
+                         "policy, as in tools/bench_train.py's (c))")
     ap.add_argument("--worlds", type=int, default=16)
     ap.add_argument("--steps", type=int, default=150)
     ap.add_argument("--stride", type=int, default=1, help="replay every n-th control step")
@@ -150,7 +158,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--out", default=None)
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
-    model, dec, rec = record(a.worlds, a.steps, a.zero, a.policy, a.overrides)
+    model, dec, rec = record(a.worlds, a.steps, a.zero, a.policy, a.overrides, a.noise)
     base_ref = None
     rows = {}
     for text in a.settings:
@@ -167,7 +175,8 @@ def main(argv: list[str] | None = None) -> dict:
                 np.sqrt(((ref["qvel"] - base_ref["qvel"]) ** 2).mean()))
         rows[text or "as built"] = row
         print(f"[solver_study] {text or 'as built'}: {json.dumps(row)}", flush=True)
-    print(f"\n{a.worlds} worlds x {a.steps} control steps ({'zero actions' if a.zero else a.policy}), "
+    what = ("zero actions" if a.zero else a.policy) + (f" + noise {a.noise}" if a.noise else "")
+    print(f"\n{a.worlds} worlds x {a.steps} control steps ({what}), "
           f"MuJoCo C replay; batch max for {a.batch} worlds")
     print(f"{'setting':28s} {'it mean':>7s} {'p99':>4s} {'max':>4s} {'batch max':>9s} "
           f"{'cap hits':>9s} {'nefc':>5s} {'qvel rms err':>12s} {'qvel max err':>12s}")

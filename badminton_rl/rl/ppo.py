@@ -215,6 +215,9 @@ class SyncFreePPO(PPO):
         self.learning_rate = float(self.learning_rate)
         for group in self.optimizer.param_groups:  # load_state_dict took the saved flags
             group.update(fused=True, foreach=None, capturable=self._lr.device.type == "cuda")
+        # the optimizer's state tensors are new objects now: a graph captured before would
+        # update the old ones, so the next updates warm up and capture again
+        self._graph, self._eager_updates = None, 0
         return out
 
 

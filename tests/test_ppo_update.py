@@ -16,7 +16,7 @@ from badminton_rl.rl.ppo import SyncFreePPO
 N_ENVS, N_STEPS, N_ACT = 16, 8, 5
 
 
-def _cfg(alg_class: str, desired_kl: float) -> dict:
+def _cfg(alg_class: str, desired_kl: float, **alg) -> dict:
     dist = {"class_name": "badminton_rl.rl.distributions.GaussianDistribution", "init_std": 1.0,
             "std_type": "scalar"}
     return {
@@ -30,7 +30,7 @@ def _cfg(alg_class: str, desired_kl: float) -> dict:
                       "clip_param": 0.2, "gamma": 0.99, "lam": 0.95, "value_loss_coef": 1.0,
                       "entropy_coef": 0.005, "learning_rate": 1e-3, "max_grad_norm": 1.0,
                       "optimizer": "adamw", "use_clipped_value_loss": True,
-                      "schedule": "adaptive", "desired_kl": desired_kl},
+                      "schedule": "adaptive", "desired_kl": desired_kl, **alg},
     }
 
 
@@ -40,13 +40,14 @@ def _obs(g: torch.Generator, device: str) -> TensorDict:
                       batch_size=[N_ENVS], device=device)
 
 
-def _pair(desired_kl: float, device: str = "cpu") -> tuple[PPO, PPO]:
+def _pair(desired_kl: float, device: str = "cpu", **alg) -> tuple[PPO, PPO]:
     env = SimpleNamespace(num_actions=N_ACT, num_envs=N_ENVS)
     obs = _obs(torch.Generator().manual_seed(0), device)
     torch.manual_seed(0)
-    ref = PPO.construct_algorithm(obs, env, _cfg("rsl_rl.algorithms.PPO", desired_kl), device)
+    ref = PPO.construct_algorithm(obs, env, _cfg("rsl_rl.algorithms.PPO", desired_kl, **alg),
+                                  device)
     ours = SyncFreePPO.construct_algorithm(obs, env, _cfg("badminton_rl.rl.ppo.SyncFreePPO",
-                                                          desired_kl), device)
+                                                          desired_kl, **alg), device)
     ours.actor.load_state_dict(ref.actor.state_dict())
     ours.critic.load_state_dict(ref.critic.state_dict())
     return ref, ours
@@ -97,6 +98,19 @@ def test_update_matches_rsl_rl(desired_kl):
     # the normalisers learned the same statistics, and ours kept its buffer
     torch.testing.assert_close(ours.actor.obs_normalizer._std, ref.actor.obs_normalizer._std)
     assert ours.actor.obs_normalizer._std.shape == ref.actor.obs_normalizer._std.shape
+
+
+@pytest.mark.parametrize("variant", [{"normalize_advantage_per_mini_batch": True},
+                                     {"use_clipped_value_loss": False},
+                                     {"schedule": "fixed"}, {"optimizer": "adam"}])
+def test_update_matches_rsl_rl_in_its_other_settings(variant):
+    ref, ours = _pair(0.01, **variant)
+    for (la, lra), (lb, lrb) in zip(_updates(ref, 2, "cpu"), _updates(ours, 2, "cpu")):
+        for k in la:
+            assert lb[k] == pytest.approx(la[k], rel=1e-4, abs=1e-6), k
+        assert lrb == pytest.approx(lra, rel=1e-5)
+    for pa, pb in zip(_params(ref), _params(ours)):
+        torch.testing.assert_close(pb, pa, rtol=1e-4, atol=1e-5)
 
 
 def test_the_update_moves_the_weights_and_the_rollout_is_cleared():

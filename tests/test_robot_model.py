@@ -132,6 +132,16 @@ def test_racket_reaches_the_dataset_targets(small_dataset_path, load_tool) -> No
     rows = load_tool("reach_study").main(["--dataset", str(small_dataset_path), "--targets", "40",
                                 "--limit-ratio", "0.9", "--seed", "3"])
     assert rows[0]["reachable"] >= 0.9, rows
+    # the actions that hold the reached poses: one per arm joint, |q - q_home| / 0.25, and the
+    # mean reached pose is where the arm goes (the shoulder lifts the racket to hitting height)
+    r = rows[0]
+    assert len(r["action_abs_mean"]) == len(r["arm_joints"]) == 5
+    reached = dict(zip(r["arm_joints"], r["reached_arm_mean_rad"]))
+    home = dict(zip(r["arm_joints"], r["home_arm_rad"]))
+    assert reached["right_shoulder_pitch"] < home["right_shoulder_pitch"] - 1.0
+    i = r["arm_joints"].index("right_shoulder_pitch")
+    assert r["action_abs_mean"][i] == pytest.approx(
+        abs(reached["right_shoulder_pitch"] - home["right_shoulder_pitch"]) / 0.25, rel=0.2)
 
 
 # ----------------------------------------------------------------------------- racket

@@ -23,6 +23,10 @@ forearm frame) instead: the v1 mount is ``--base-xyaxes 0.8776 0.4794 0 0.4794 -
 the forearm), and v2, today's MJCF, is v1 with tilt -25 and roll -15. Every (tilt, roll) pair
 is tried: this is what a fixed grip without a wrist decides. Kinematics only (no balance,
 no speed), so a reachable pose is necessary for a hit, not sufficient.
+
+It also prints, per arm joint, the policy action that holds the reached poses, ``(q -
+q_home) / --action-scale`` (mean and p90 of its magnitude over the reached targets): how far
+from the home pose, in action units, the policy must push the arm to hit.
 """
 
 from __future__ import annotations
@@ -138,18 +142,20 @@ class ReachIK:
         def key(r: tuple[float, float]) -> tuple[bool, float]:
             return (not (r[0] < pos_tol and r[1] < ori_tol), r[0] + 0.5 * r[1])
 
-        best = (math.inf, math.inf)
+        best, self.best_q = (math.inf, math.inf), None
         legs = self.drop > 0 or self.lean > 0
         for s in range(starts):
             base = {"xy": p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2), "z": 0.0,
                     "pitch": 0.0, "yaw": 0.0}
             q = self.q0[self.qadr].copy() if s == 0 else rng.uniform(self.lo, self.hi)
             base, q = self._descend(base, q, p_star, n_star, iters, False, w_ori)
-            results = [self._errors(p_star, n_star)]
+            results = [(self._errors(p_star, n_star), q.copy())]
             if legs:
-                self._descend(base, q, p_star, n_star, iters, True, w_ori)
-                results.append(self._errors(p_star, n_star))
-            best = min([best, *results], key=key)
+                _, q_legs = self._descend(base, q, p_star, n_star, iters, True, w_ori)
+                results.append((self._errors(p_star, n_star), q_legs.copy()))
+            for r, q_r in results:
+                if key(r) < key(best):
+                    best, self.best_q = r, q_r  # best_q: the arm joints of the best solution
         return best
 
 
@@ -175,6 +181,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--pos-tol", type=float, default=0.05)
     ap.add_argument("--ori-tol", type=float, default=0.1)
     ap.add_argument("--limit-ratio", type=float, default=0.95)
+    ap.add_argument("--action-scale", type=float, default=0.25,
+                    help="the env's action scale, for the actions that hold the reached poses")
     ap.add_argument("--max-yaw", type=float, default=0.5)
     ap.add_argument("--drop", type=float, default=0.0,
                     help="also let the pelvis sink up to this much (m): a crouch, for the legs")
@@ -188,10 +196,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
     for tilt, roll in [(t, r) for t in a.tilt for r in a.roll]:
         ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt, a.base_xyaxes, a.drop, a.lean)
         rng = np.random.default_rng(a.seed)
-        err = np.array([ik.solve(p, nn, a.starts, a.iters, rng, pos_tol=a.pos_tol,
-                                 ori_tol=a.ori_tol) for p, nn in zip(pos, normal)])
+        err, arm = [], []
+        for p, nn in zip(pos, normal):
+            err.append(ik.solve(p, nn, a.starts, a.iters, rng, pos_tol=a.pos_tol,
+                                ori_tol=a.ori_tol))
+            arm.append(ik.best_q)
+        err, arm = np.array(err), np.array(arm)
         ok = (err[:, 0] < a.pos_tol) & (err[:, 1] < a.ori_tol)
+        # the policy's action that holds a reached pose: (q - q_home) / action_scale per arm
+        # joint (PD targets are home + scale * action; gravity sag ignored)
+        act = np.abs(arm[ok] - ik.q0[ik.qadr]) / a.action_scale if ok.any() else np.zeros((1, len(ARM)))
         rows.append({"tilt_deg": tilt, "roll_deg": roll, "reachable": float(ok.mean()),
+                     "arm_joints": list(ARM), "home_arm_rad": ik.q0[ik.qadr].tolist(),
+                     "reached_arm_mean_rad": (arm[ok].mean(0) if ok.any() else ik.q0[ik.qadr]).tolist(),
+                     "action_abs_mean": act.mean(0).tolist(),
+                     "action_abs_p90": np.percentile(act, 90, axis=0).tolist(),
                      "pos_err_p50_m": float(np.median(err[:, 0])),
                      "ori_err_p50_rad": float(np.median(err[:, 1])),
                      "pos_err_p90_m": float(np.percentile(err[:, 0], 90)),
@@ -200,6 +219,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
         print(f"tilt {tilt:+6.1f} roll {roll:+6.1f} deg: reachable {100 * r['reachable']:5.1f} % of {a.targets}; "
               f"pos err p50/p90 {r['pos_err_p50_m']:.3f}/{r['pos_err_p90_m']:.3f} m, normal err "
               f"p50/p90 {r['ori_err_p50_rad']:.3f}/{r['ori_err_p90_rad']:.3f} rad", flush=True)
+        print("  action that holds the reached poses, |mean| / p90 (scale "
+              f"{a.action_scale}): " + ", ".join(
+                  f"{j} {m:.1f}/{q:.1f}" for j, m, q in zip(ARM, r["action_abs_mean"],
+                                                           r["action_abs_p90"])), flush=True)
     if a.out:
         Path(a.out).write_text(json.dumps({"args": vars(a), "rows": rows}, indent=2))
     return rows

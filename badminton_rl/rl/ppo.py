@@ -43,9 +43,9 @@ def _fused_adam(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Opt
         raise TypeError(f"SyncFreePPO needs algorithm.optimizer adam or adamw, got {cls.__name__}")
     params = [p for g in old.param_groups for p in g["params"]]
     g = old.param_groups[0]
-    new = cls(params, lr=lr, betas=g["betas"], eps=g["eps"],
-                            weight_decay=g["weight_decay"], amsgrad=g["amsgrad"], fused=True,
-                            capturable=lr.device.type == "cuda")  # capture needs the flag
+    new = cls(params, lr=lr, betas=g["betas"], eps=g["eps"], weight_decay=g["weight_decay"],
+              amsgrad=g["amsgrad"], fused=True,
+              capturable=lr.device.type == "cuda")  # graph capture needs the flag
     if old.state:
         new.load_state_dict(old.state_dict())
     return new
@@ -60,7 +60,7 @@ class SyncFreePPO(PPO):
         self._sums = torch.zeros(len(_LOSSES), device=self.device)
         self._buf: dict | None = None  # the rollout, flattened, at fixed addresses
         self._graph: torch.cuda.CUDAGraph | None = None
-        self._eager_updates = 0
+        self._updates_done = 0
 
     # ------------------------------------------------------------------ which update
     def fallback_reason(self) -> str | None:
@@ -85,7 +85,7 @@ class SyncFreePPO(PPO):
         self._sums.zero_()
         if not self.cuda_graph:
             self._run_epochs()
-        elif self._graph is None and self._eager_updates == 0:
+        elif self._graph is None and self._updates_done == 0:
             # the first update is the graph's warm-up (lazy optimizer state, cuBLAS workspaces,
             # autograd's stream set-up), on a side stream as torch.cuda.graph asks
             side = torch.cuda.Stream()
@@ -97,7 +97,7 @@ class SyncFreePPO(PPO):
             if self._graph is None:
                 self._capture()
             self._graph.replay()
-        self._eager_updates += 1
+        self._updates_done += 1
         self._update_normalizers()
         self.storage.clear()
         vals = torch.cat([self._sums, self._lr.view(1)]).tolist()  # the update's one host sync
@@ -217,7 +217,7 @@ class SyncFreePPO(PPO):
             group.update(fused=True, foreach=None, capturable=self._lr.device.type == "cuda")
         # the optimizer's state tensors are new objects now: a graph captured before would
         # update the old ones, so the next updates warm up and capture again
-        self._graph, self._eager_updates = None, 0
+        self._graph, self._updates_done = None, 0
         return out
 
 

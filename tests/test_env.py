@@ -173,3 +173,17 @@ def test_error_curriculum_reads_the_flushed_hit_errors(make_env, monkeypatch):
     for _ in range(env.cfg.log_interval):
         env._maybe_flush()
     assert env.curriculum.level == 2
+
+
+def test_hold_pose_override(make_env):
+    """``robot.hold_pose={joint: rad}`` sets those joints of the ``hold`` reward's pose; the
+    rest stay at home (the default, ``null``, is home for all); unknown joints are refused."""
+    e = make_env(2, ("robot.hold_pose={right_shoulder_pitch:-1.68,right_elbow_pitch:1.33}",))
+    info = e.info
+    hold, home = info.hold_joint_pos.cpu(), info.default_joint_pos.cpu()
+    i, k = info.joint_names.index("right_shoulder_pitch"), info.joint_names.index("right_elbow_pitch")
+    assert hold[i].item() == pytest.approx(-1.68) and hold[k].item() == pytest.approx(1.33)
+    rest = [j for j in range(len(hold)) if j not in (i, k)]
+    assert torch.equal(hold[rest], home[rest])
+    with pytest.raises(ValueError, match="unknown joint"):
+        make_env(2, ("robot.hold_pose={right_wrist:0.1}",))

@@ -11,4 +11,4 @@ feet_contact: [left_foot_contact, right_foot_contact]
 collision: collision_contact
 com_linvel: com_linvel
 contact_threshold: 1.0   # N
-hold_pose: {}            # arm joint -> angle (rad) for the `hold` reward; empty = the home pose
+hold_pose: null          # arm joint -> angle (rad) for the `hold` reward, e.g. robot.hold_pose={right_elbow_pitch:1.3}; null = the home pose

@@ -197,6 +197,12 @@ def test_training_on_a_gpu_with_graphs_and_the_sync_free_loop(tmp_path, small_da
     tags = _tags(tmp_path)
     # a fresh policy falls within the 72 steps, so finished episodes reach the logger's buffers
     assert {"Perf/env_steps_per_s", "Train/mean_reward", "Episode/falls_per_episode"} <= tags
+    # a resumed run warms up and captures its PPO update graph again (session 4's H100 chunk
+    # stopped here: the loaded optimizer flags were not capturable)
+    cfg = compose_train([f"stage={stage}", "num_envs=256", "device=cuda", "max_iterations=3",
+                         f"resume={tmp_path / 'model_last.pt'}",
+                         f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000"])
+    assert run(cfg, str(tmp_path / "resumed"))["iteration"] == 6
 
 
 def test_tf32_switch_follows_the_config():

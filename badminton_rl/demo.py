@@ -43,10 +43,9 @@ def policy_stage(policy: Path, default: str = "s3") -> str:
     """The last stage the policy was trained in, from the ``metadata.json`` beside it (the
     export writes one), so the demo runs it under the conditions it learned; ``default`` when
     there is no metadata or no stage record."""
-    from badminton_rl.rl.export import read_metadata
+    from badminton_rl.rl.export import last_stage, read_metadata
 
-    stages = read_metadata(policy).get("stages") or []
-    return stages[-1].get("stage", default) if stages else default
+    return last_stage(read_metadata(policy)).get("stage", default)
 
 
 def hitting(policy: Path, worlds: int, targets: int, stage: str | None = None) -> dict:

@@ -27,6 +27,11 @@ def _yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     return quat_apply_inverse(quat_from_yaw(yaw), v)
 
 
+def _axis_corr(a: torch.Tensor, b: torch.Tensor) -> list[float]:
+    """Pearson correlation of ``a`` and ``b`` ``(M, 3)`` per axis."""
+    return [torch.corrcoef(torch.stack([a[:, k], b[:, k]]))[0, 1].item() for k in range(3)]
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="policies/target_known/policy.pt")
@@ -39,10 +44,11 @@ def main(argv: list[str] | None = None) -> dict:
 
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.eval import held_out_overrides
     from badminton_rl.train import compose_config
 
     cfg = compose_config([f"stage={a.stage}", f"num_envs={a.worlds}", f"device={a.device}",
-                          "env.dataset.seed=1", "env.dataset.path=data/targets_seed1_n2000000.pt",
+                          *held_out_overrides(),
                           *a.overrides])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     policy = torch.jit.load(a.policy, map_location=env.device).eval()
@@ -67,14 +73,12 @@ def main(argv: list[str] | None = None) -> dict:
            "target_minus_pelvis_mean_m": t.mean(0).tolist(), "target_minus_pelvis_std_m": t.std(0).tolist(),
            "racket_minus_pelvis_mean_m": r.mean(0).tolist(), "racket_minus_pelvis_std_m": r.std(0).tolist(),
            "position_error_mean_m": err.mean().item(),
-           "racket_target_correlation_xyz": [torch.corrcoef(torch.stack([t[:, k], r[:, k]]))[0, 1].item()
-                                             for k in range(3)],
+           "racket_target_correlation_xyz": _axis_corr(t, r),
            "target_normal_mean": nt.mean(0).tolist(), "target_normal_std": nt.std(0).tolist(),
            "racket_normal_mean": nr.mean(0).tolist(), "racket_normal_std": nr.std(0).tolist(),
            "normal_error_mean_rad": angle_between(nr, nt).mean().item(),
            "normal_error_of_the_means_rad": angle_between(nr.mean(0), nt.mean(0)).item(),
-           "racket_target_normal_correlation_xyz": [
-               torch.corrcoef(torch.stack([nt[:, k], nr[:, k]]))[0, 1].item() for k in range(3)]}
+           "racket_target_normal_correlation_xyz": _axis_corr(nt, nr)}
     fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
     print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
     print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "

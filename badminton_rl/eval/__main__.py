@@ -17,7 +17,8 @@ from pathlib import Path
 
 import torch
 
-from badminton_rl.rl.export import read_metadata
+from badminton_rl.eval import held_out_overrides
+from badminton_rl.rl.export import last_stage, read_metadata
 from badminton_rl.sim.robot_spec import robot_files_sha256
 from badminton_rl.train import compose_config
 
@@ -26,8 +27,7 @@ def robot_mismatch(meta: dict) -> str | None:
     """A warning when the policy's last training stage ran on other robot files than today's
     (``robot_sha256`` of its stage record); None when they match or the policy predates the
     record."""
-    stages = meta.get("stages") or []
-    trained = stages[-1].get("robot_sha256") if stages else None
+    trained = last_stage(meta).get("robot_sha256")
     if trained is None or trained == robot_files_sha256():
         return None
     return (f"the policy was trained on robot files {trained}, these are {robot_files_sha256()} "
@@ -60,8 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"[eval] warning: {mismatch}", flush=True)
     n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
     overrides = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
-                 f"env.dataset.seed={a.dataset_seed}", f"env.dataset.n_raw={a.dataset_raw}",
-                 f"env.dataset.path=data/targets_seed{a.dataset_seed}_n{a.dataset_raw}.pt"]
+                 *held_out_overrides(a.dataset_seed, a.dataset_raw)]
     if meta.get("obs_variant"):
         overrides.append(f"obs={meta['obs_variant']}")
     cfg = compose_config(overrides + list(a.overrides))

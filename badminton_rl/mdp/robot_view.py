@@ -32,8 +32,11 @@ class RobotConfig:
     contact_threshold: float = 1.0  # N: a foot force above this is a contact
     hold_pose: dict[str, float] | None = None  # arm joints; others (and None: all) from home
 
+    def __post_init__(self) -> None:
+        self.hold_pose = dict(self.hold_pose or {})  # null in the config: the home pose
+
     def validate(self, where: str = "robot") -> None:
-        unknown = sorted(set(self.hold_pose or {}) - set(robot_spec.JOINT_NAMES))
+        unknown = sorted(set(self.hold_pose) - set(robot_spec.JOINT_NAMES))
         if unknown:
             raise ValueError(f"{where}.hold_pose: unknown joint(s) {unknown}")
 
@@ -57,7 +60,7 @@ class RobotView:
         # qpos is the pose those targets settle to under gravity (knees sag a little)
         home = sim.home_ctrl[self.act_ids].clone()
         hold = home.clone()
-        for j, v in (cfg.hold_pose or {}).items():
+        for j, v in cfg.hold_pose.items():
             hold[names.index(j)] = v
         idx = lambda ns: torch.tensor([names.index(n) for n in ns], device=dev)
         left = [n for n in names if n.startswith("left_")]

@@ -47,6 +47,13 @@ def read_metadata(policy_path: str | os.PathLike) -> dict[str, Any]:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
+def last_stage(meta: dict[str, Any]) -> dict[str, Any]:
+    """The record of the last training stage in a policy's metadata (``stages[-1]``: stage,
+    iterations, device, robot_sha256, ...); ``{}`` when there is none."""
+    stages = meta.get("stages") or []
+    return stages[-1] if stages else {}
+
+
 def config_hash(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -58,7 +58,8 @@ class SyncFreePPO(PPO):
         self._lr = torch.tensor(float(self.learning_rate), dtype=torch.float32, device=self.device)
         self.optimizer = _fused_adam(self.optimizer, self._lr)
         self._sums = torch.zeros(len(_LOSSES), device=self.device)
-        self._buf: dict | None = None  # the rollout, flattened, at fixed addresses
+        self._buf: TensorDict | None = None  # the rollout, flattened, at fixed addresses
+        self._perm: torch.Tensor | None = None  # the update's mini-batch permutation
         self._graph: torch.cuda.CUDAGraph | None = None
         self._updates_done = 0
 
@@ -119,26 +120,27 @@ class SyncFreePPO(PPO):
         mini-batch permutation as rsl-rl's ``mini_batch_generator`` does."""
         st = self.storage
         n = st.num_envs * st.num_transitions_per_env
-        src = {"obs": {k: st.observations[k].flatten(0, 1) for k in st.observations.keys()},  # noqa: SIM118
-               "actions": st.actions.flatten(0, 1), "values": st.values.flatten(0, 1),
-               "returns": st.returns.flatten(0, 1), "advantages": st.advantages.flatten(0, 1),
-               "old_log_prob": st.actions_log_prob.flatten(0, 1),
-               "old_params": tuple(p.flatten(0, 1) for p in st.distribution_params)}
-        if self._buf is None:
-            self._buf = _clone_tree(src)
-            self._buf["perm"] = torch.empty(n - n % self.num_mini_batches, dtype=torch.long,
-                                            device=self.device)
-        else:
-            _copy_tree(self._buf, src)
+        rollout = TensorDict({
+            "obs": st.observations.flatten(0, 1), "actions": st.actions.flatten(0, 1),
+            "values": st.values.flatten(0, 1), "returns": st.returns.flatten(0, 1),
+            "advantages": st.advantages.flatten(0, 1),
+            "old_log_prob": st.actions_log_prob.flatten(0, 1),
+            "old_params": {str(i): p.flatten(0, 1) for i, p in enumerate(st.distribution_params)},
+        }, batch_size=[n], device=self.device)
         mb = n // self.num_mini_batches
-        self._buf["perm"].copy_(torch.randperm(self.num_mini_batches * mb, device=self.device))
+        if self._buf is None:
+            self._buf = rollout.clone()
+            self._perm = torch.empty(self.num_mini_batches * mb, dtype=torch.long,
+                                     device=self.device)
+        else:
+            self._buf.update_(rollout)
+        self._perm.copy_(torch.randperm(self.num_mini_batches * mb, device=self.device))
 
     def _run_epochs(self) -> None:
-        b = self._buf
-        mb = b["perm"].shape[0] // self.num_mini_batches
+        mb = self._perm.shape[0] // self.num_mini_batches
         for _ in range(self.num_learning_epochs):
             for i in range(self.num_mini_batches):
-                self._mini_batch_step(b["perm"][i * mb:(i + 1) * mb])
+                self._mini_batch_step(self._perm[i * mb:(i + 1) * mb])
 
     def _adapt_lr(self, kl_mean: torch.Tensor) -> None:
         """rsl-rl's adaptive schedule, on the device: lr / 1.5 (>= 1e-5) above 2 x the KL
@@ -151,12 +153,11 @@ class SyncFreePPO(PPO):
 
     def _mini_batch_step(self, idx: torch.Tensor) -> None:
         """One of rsl-rl's mini-batch steps (``PPO.update``'s loop body, feed-forward case)."""
-        b = self._buf
-        obs = TensorDict({k: v[idx] for k, v in b["obs"].items()}, batch_size=[idx.shape[0]],
-                         device=self.device)
-        actions, values_old, returns = b["actions"][idx], b["values"][idx], b["returns"][idx]
-        advantages, old_log_prob = b["advantages"][idx], b["old_log_prob"][idx]
-        old_params = tuple(p[idx] for p in b["old_params"])
+        b = self._buf[idx]
+        obs, actions, values_old, returns = b["obs"], b["actions"], b["values"], b["returns"]
+        advantages, old_log_prob = b["advantages"], b["old_log_prob"]
+        params_td = b["old_params"]  # keys "0", "1", ...: rsl-rl's order of the parameters
+        old_params = tuple(params_td[k] for k in sorted(params_td.keys(), key=int))
         if self.normalize_advantage_per_mini_batch:
             with torch.no_grad():
                 advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
@@ -220,21 +221,3 @@ class SyncFreePPO(PPO):
         self._graph, self._updates_done = None, 0
         return out
 
-
-def _clone_tree(x):
-    if isinstance(x, dict):
-        return {k: _clone_tree(v) for k, v in x.items()}
-    if isinstance(x, tuple):
-        return tuple(_clone_tree(v) for v in x)
-    return x.detach().clone()
-
-
-def _copy_tree(dst, src) -> None:
-    if isinstance(dst, dict):
-        for k, v in src.items():
-            _copy_tree(dst[k], v)
-    elif isinstance(dst, tuple):
-        for d, s in zip(dst, src):
-            _copy_tree(d, s)
-    else:
-        dst.copy_(src)

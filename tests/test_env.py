@@ -176,14 +176,21 @@ def test_error_curriculum_reads_the_flushed_hit_errors(make_env, monkeypatch):
 
 
 def test_hold_pose_override(make_env):
-    """``robot.hold_pose={joint: rad}`` sets those joints of the ``hold`` reward's pose; the
-    rest stay at home (the default, ``null``, is home for all); unknown joints are refused."""
-    e = make_env(2, ("robot.hold_pose={right_shoulder_pitch:-1.68,right_elbow_pitch:1.33}",))
-    info = e.info
-    hold, home = info.hold_joint_pos.cpu(), info.default_joint_pos.cpu()
-    i, k = info.joint_names.index("right_shoulder_pitch"), info.joint_names.index("right_elbow_pitch")
-    assert hold[i].item() == pytest.approx(-1.68) and hold[k].item() == pytest.approx(1.33)
-    rest = [j for j in range(len(hold)) if j not in (i, k)]
-    assert torch.equal(hold[rest], home[rest])
+    """The ``hold`` reward's pose is conf/robot's ready pose (four right-arm joints, the rest
+    home); ``robot.hold_pose.<joint>=rad`` changes one joint, ``+robot.hold_pose.<joint>=rad``
+    adds one, ``null`` is home for all; unknown joints are refused."""
+    ready = {"right_shoulder_pitch": -1.68, "right_shoulder_roll": 0.34,
+             "right_shoulder_yaw": 0.19, "right_elbow_pitch": 1.33}
+    for overrides, want in (((), ready),
+                            (("robot.hold_pose.right_elbow_pitch=1.0", "+robot.hold_pose.left_elbow_pitch=0.5"),
+                             {**ready, "right_elbow_pitch": 1.0, "left_elbow_pitch": 0.5}),
+                            (("robot.hold_pose=null",), {})):
+        info = make_env(2, overrides).info
+        hold, home = info.hold_joint_pos.cpu(), info.default_joint_pos.cpu()
+        idx = {info.joint_names.index(j): v for j, v in want.items()}
+        for i, v in idx.items():
+            assert hold[i].item() == pytest.approx(v), (overrides, info.joint_names[i])
+        rest = [j for j in range(len(hold)) if j not in idx]
+        assert torch.equal(hold[rest], home[rest]), overrides
     with pytest.raises(ValueError, match="unknown joint"):
-        make_env(2, ("robot.hold_pose={right_wrist:0.1}",))
+        make_env(2, ("+robot.hold_pose.right_wrist=0.1",))

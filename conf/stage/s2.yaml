@@ -37,10 +37,11 @@ rewards:
   # ours, not the paper's: dense pre-hit shaping (the racket near the target in the last 0.4 s
   # before each instant; TRAINING.md "S2, run 1" for why). S3 drops it with target_approach.
   # lead_speed (m/s) > 0 aims it at p* - n* lead_speed time_to_hit (a straight approach at that
-  # speed) instead of at the target itself; run 2 used 0.
+  # speed) instead of at the target itself. Run 2 used lead_speed 0, sigma_r 2.0; run 3 (the
+  # shipped policy) these values.
   racket_approach:
     weight: 100.0
-    params: {window_before: 0.4, sigma_p: 0.25, sigma_r: 2.0, lead_speed: 0.0}
+    params: {window_before: 0.4, sigma_p: 0.25, sigma_r: 1.0, lead_speed: 2.0}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}

@@ -214,6 +214,25 @@ def test_error_mode_follows_the_measured_hit_errors():
     assert c.level == 2  # nothing measured: unchanged
 
 
+def test_error_mode_resumes_at_the_same_sigmas_on_an_extended_schedule():
+    """10 levels to the paper's tight end, then 18 levels with the same per-level ratio: the
+    resumed curriculum starts at the sigmas it had, and can tighten past the old end."""
+    a = SigmaCurriculum({"mode": "error", "num_levels": 10, "patience": 0})
+    for it in range(12):
+        a.update(it, pos_err=0.01, ori_err=0.01)
+    assert a.level == 10 and a.sigmas() == pytest.approx({"sigma_p": 0.1, "sigma_r": 1.0})
+    ext = {"mode": "error", "num_levels": 18, "patience": 0,
+           "sigma_p": [2.0, 2.0 * 0.05 ** 1.8], "sigma_r": [8.0, 8.0 * 0.125 ** 1.8]}
+    b = SigmaCurriculum(ext)
+    b.load_state_dict(a.state_dict())
+    assert b.level == 10 and b.sigmas() == pytest.approx({"sigma_p": 0.1, "sigma_r": 1.0})
+    assert b.update(20, pos_err=0.01, ori_err=0.01)["sigma_p"] == pytest.approx(0.1 * 0.05 ** 0.1)
+    # a saved level beyond a shorter schedule's end is clamped to its tight end
+    c = SigmaCurriculum({"mode": "error", "num_levels": 4})
+    c.load_state_dict(a.state_dict())
+    assert c.level == 4 and c.sigmas() == pytest.approx({"sigma_p": 0.1, "sigma_r": 1.0})
+
+
 def test_error_mode_resumes_from_an_iteration_mode_checkpoint():
     a = SigmaCurriculum({"start": 0, "end": 100})
     a.update(0)

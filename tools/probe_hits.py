@@ -32,6 +32,16 @@ def _axis_corr(a: torch.Tensor, b: torch.Tensor) -> list[float]:
     return [torch.corrcoef(torch.stack([a[:, k], b[:, k]]))[0, 1].item() for k in range(3)]
 
 
+def error_along_normal(d: torch.Tensor, n: torch.Tensor, v: torch.Tensor
+                       ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Racket-minus-target offsets ``d`` (N, 3) split by the unit target normals ``n``: the
+    signed part along ``n`` (m; negative = short of the target along the swing direction),
+    the size of the rest (m), and the racket velocity ``v`` along ``n`` (m/s)."""
+    along = (d * n).sum(-1)
+    across = (d - along.unsqueeze(-1) * n).norm(dim=-1)
+    return along, across, (v * n).sum(-1)
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="policies/target_known/policy.pt")
@@ -52,7 +62,7 @@ def main(argv: list[str] | None = None) -> dict:
                           *a.overrides])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     policy = torch.jit.load(a.policy, map_location=env.device).eval()
-    tgt, rkt, n_tgt, n_rkt = [], [], [], []
+    tgt, rkt, n_tgt, n_rkt, v_rkt = [], [], [], [], []
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(a.steps):
@@ -64,11 +74,13 @@ def main(argv: list[str] | None = None) -> dict:
             rkt.append(_yaw_frame(s.racket.pos_w[m] - base, yaw))
             n_tgt.append(_yaw_frame(quat_axis(s.target.quat_w[m], 2), yaw))
             n_rkt.append(_yaw_frame(quat_axis(s.racket.quat_w[m], 2), yaw))
+            v_rkt.append(_yaw_frame(s.racket.lin_vel_w[m], yaw))
     t, r = torch.cat(tgt).cpu(), torch.cat(rkt).cpu()
-    nt, nr = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu()
+    nt, nr, v = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu(), torch.cat(v_rkt).cpu()
     if len(t) == 0:
         raise SystemExit(f"no scheduled instant in {a.steps} steps: run longer (--steps)")
     err = (r - t).norm(dim=-1)
+    along, across, v_n = error_along_normal(r - t, nt, v)
     rep = {"instants": len(t),
            "target_minus_pelvis_mean_m": t.mean(0).tolist(), "target_minus_pelvis_std_m": t.std(0).tolist(),
            "racket_minus_pelvis_mean_m": r.mean(0).tolist(), "racket_minus_pelvis_std_m": r.std(0).tolist(),
@@ -78,7 +90,11 @@ def main(argv: list[str] | None = None) -> dict:
            "racket_normal_mean": nr.mean(0).tolist(), "racket_normal_std": nr.std(0).tolist(),
            "normal_error_mean_rad": angle_between(nr, nt).mean().item(),
            "normal_error_of_the_means_rad": angle_between(nr.mean(0), nt.mean(0)).item(),
-           "racket_target_normal_correlation_xyz": _axis_corr(nt, nr)}
+           "racket_target_normal_correlation_xyz": _axis_corr(nt, nr),
+           "error_along_normal_mean_m": along.mean().item(), "error_along_normal_std_m": along.std().item(),
+           "error_across_normal_mean_m": across.mean().item(),
+           "speed_along_normal_mean_mps": v_n.mean().item(),
+           "lag_mean_s": (-along.mean() / v_n.mean().clamp(min=0.1)).item()}
     fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
     print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
     print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "
@@ -92,6 +108,11 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"  normal error mean {rep['normal_error_mean_rad']:.3f} rad (between the mean normals "
           f"{rep['normal_error_of_the_means_rad']:.3f}); correlation per axis "
           f"{fmt(rep['racket_target_normal_correlation_xyz'])}")
+    print(f"  error along the target normal (racket - target, + = past it) mean "
+          f"{rep['error_along_normal_mean_m']:+.3f} m, std {rep['error_along_normal_std_m']:.3f}; "
+          f"across it {rep['error_across_normal_mean_m']:.3f} m; racket speed along the normal "
+          f"{rep['speed_along_normal_mean_mps']:.2f} m/s, so on average the racket is "
+          f"{1000 * rep['lag_mean_s']:+.0f} ms late (mean error along / mean speed along)")
     print(json.dumps(rep))
     return rep
 

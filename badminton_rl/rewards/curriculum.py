@@ -160,7 +160,10 @@ class SigmaCurriculum:
         command line is the record), but a checkpoint of a different ``mode`` is refused, except
         by ``error`` mode, which follows the errors from wherever it starts: it takes the
         nearest level to the saved progress, then, at its first error measurement, the level
-        that the measured errors call for (no patience for that first move)."""
+        that the measured errors call for (no patience for that first move). In the level modes
+        the saved level is the state and the progress follows this config's ``num_levels``, so
+        a schedule extended past its old tight end with the same per-level steps (e.g. 10 ->
+        18 levels, sigma_p [2.0, 0.1] -> [2.0, 2.0 * 0.05 ** 1.8]) resumes at the same sigmas."""
         saved_mode = state["cfg"]["mode"]
         if saved_mode != self.cfg.mode and self.cfg.mode != "error":
             raise ConfigError(f"curriculum checkpoint has mode {saved_mode!r}, this config "
@@ -171,5 +174,7 @@ class SigmaCurriculum:
         self.level = int(state["level"])
         if saved_mode != self.cfg.mode:
             self.level = round(self.progress * self.cfg.num_levels)
-            self.progress = self.level / self.cfg.num_levels
             self._jump = True
+        if self.cfg.mode != "iteration":
+            self.level = min(max(self.level, 0), self.cfg.num_levels)
+            self.progress = self.level / self.cfg.num_levels

@@ -79,7 +79,8 @@ def run(cfg: DictConfig, log_dir: str | None) -> dict:
         print(f"[badminton_rl] resumed {cfg.resume} at iteration "
               f"{runner.current_learning_iteration}", flush=True)
     t0 = time.time()
-    n = runner.learn(int(cfg.max_iterations), max_minutes=cfg.max_minutes)
+    n = runner.learn(int(cfg.max_iterations), max_minutes=cfg.max_minutes,
+                     init_at_random_ep_len=bool(cfg.init_at_random_ep_len))
     wall = time.time() - t0
     steps = n * int(cfg.agent.num_steps_per_env) * env.num_envs * world
     summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,

@@ -17,6 +17,7 @@ max_minutes: null     # stop cleanly (checkpoint + exit 0) after this many wall-
 resume: null          # path of a checkpoint to continue from (weights, optimizer, iteration, curriculum)
 resume_reset_optimizer: false  # start a new stage with fresh optimizer state
 run_name: ${stage.name}
+init_at_random_ep_len: true  # each start (and resumed chunk) spreads the first episodes over 1..6 targets
 save_interval: 50     # iterations between checkpoints (plus one at the end)
 tf32: true            # TF32 matmuls on NVIDIA GPUs (float32 MLPs, PPO update; physics and the float64 EKF
                       # untouched): learn 0.14 -> 0.10 s per iteration on an H100 (BENCHMARKS.md); ~1e-3

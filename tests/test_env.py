@@ -194,3 +194,25 @@ def test_hold_pose_override(make_env):
         assert torch.equal(hold[rest], home[rest]), overrides
     with pytest.raises(ValueError, match="unknown joint"):
         make_env(2, ("+robot.hold_pose.right_wrist=0.1",))
+
+
+def test_randomize_episode_phase_spreads_the_first_episodes(make_env):
+    """Before the first step, each world starts at a random one of its six targets: the
+    observations are made again for the new targets, the episodes then run their remaining
+    targets, and the call is refused once the env has stepped."""
+    env = make_env(8)
+    obs0 = env.get_observations()["policy"].clone()
+    env.randomize_episode_phase()
+    first = env.schedule.active.clone()
+    assert len(set(first.tolist())) > 1
+    moved = first > 0
+    obs1 = env.get_observations()["policy"]
+    assert not torch.equal(obs1[moved], obs0[moved])
+    torch.testing.assert_close(obs1[~moved], obs0[~moved])
+    s = env.schedule.state(env.episode_length_buf)
+    assert torch.equal(s.targets_left, 6 - first) and (s.time_to_hit > 0).all()
+    zero = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(3):
+        env.step(zero)
+    with pytest.raises(RuntimeError, match="before the first step"):
+        env.randomize_episode_phase()

@@ -78,3 +78,35 @@ def test_time_since_hit_counts_from_the_previous_instant(small_dataset_path):
         expect = (step - first).float() * dt
         torch.testing.assert_close(st.time_since_hit[after], expect[after])
         sch.advance(st.hit_now)
+
+
+def test_skip_ahead_starts_at_a_later_target_with_the_same_spacing(small_dataset_path):
+    """skip_ahead (the random first-episode phase): world i starts at target first[i], which
+    launches at step 0 and is hit after its own flight time; the later instants keep their
+    spacing, the episode still ends recovery_s after the last one, and the targets advance
+    normally to the end (K - first hits)."""
+    n, K = 6, 6
+    sch = _schedule(small_dataset_path, n, seed=3)
+    before_hit, before_end = sch.hit_step.clone(), sch.end_step.clone()
+    first = torch.arange(n)  # 0 .. 5: unchanged .. only the last target left
+    sch.skip_ahead(first)
+    assert torch.equal(sch.active, first)
+    assert torch.equal(sch.hit_step[0], before_hit[0]) and sch.end_step[0] == before_end[0]
+    for i in range(1, n):
+        k = int(first[i])
+        assert sch.launch_step[i, k] == 0
+        assert sch.hit_step[i, k] == sch.flight_steps[sch.idx[i, k]]
+        assert torch.equal(torch.diff(sch.hit_step[i, k:]), torch.diff(before_hit[i, k:]))
+        assert sch.end_step[i] == sch.hit_step[i, -1] + 50
+    step = torch.zeros(n, dtype=torch.long)
+    st = sch.state(step)
+    assert torch.equal(st.targets_left, K - first)
+    assert (st.time_to_hit > 0).all()
+    assert torch.equal(st.time_since_hit[1:], torch.zeros(n - 1))  # the previous "instant": step 0
+    hits = torch.zeros(n, dtype=torch.long)
+    while not sch.done(step).all():
+        step = step + (~sch.done(step)).long()
+        st = sch.state(step)
+        hits += st.hit_now.long()
+        sch.advance(st.hit_now)
+    assert torch.equal(hits, K - first)

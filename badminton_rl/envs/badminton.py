@@ -136,6 +136,22 @@ class BadmintonEnv(VecEnv):
         extras = {"time_outs": time_out, "log": self._maybe_flush()}
         return self._obs, reward, dones, extras
 
+    def randomize_episode_phase(self) -> None:
+        """Spread the worlds' first episodes over the schedule (rsl-rl's
+        ``init_at_random_ep_len``, done so that the schedule stays consistent): each world
+        starts at a uniformly drawn one of its ``num_targets`` targets, so its first episode has
+        1..num_targets hits and the worlds' resets do not all fall together (a synchronized
+        start gives ~20 iterations of rollouts from one episode phase, and the start of every
+        resumed chunk had one). Only before the first step, while every world is at step 0.
+        """
+        if self._eager_steps or self._graphs is not None:
+            raise RuntimeError("randomize_episode_phase() must come before the first step()")
+        first = torch.randint(0, self.schedule.k_max, (self.num_envs,), device=self.device,
+                              generator=self.gen)
+        self.schedule.skip_ahead(first)
+        self._observe_now(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
+        self._obs = self._collect_obs(clone=False)
+
     # ------------------------------------------------------------------ the step's plan
     def _plan(self) -> list[tuple[str, object]]:
         s = self.sim
@@ -179,9 +195,12 @@ class BadmintonEnv(VecEnv):
     def _seg_observe(self) -> None:
         """After the resets: fresh episode bookkeeping, the new state and the observations."""
         self._reset_finish(self._reset_mask)
+        self._observe_now(self._reset_mask)
+
+    def _observe_now(self, reset_mask: torch.Tensor) -> None:
         self._state = self._read_state()
         self._joint_vel_now.copy_(self._state.robot.joint_vel)
-        policy, critic = self._observe(self._state, self._reset_mask)
+        policy, critic = self._observe(self._state, reset_mask)
         self._out.update(policy=policy, critic=critic)
 
     def _collect_obs(self, clone: bool) -> TensorDict:

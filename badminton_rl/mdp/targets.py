@@ -80,6 +80,23 @@ class TargetSchedule:
         self.active.masked_fill_(mask, 0)
         self.end_step.copy_(torch.where(mask, hit[:, -1] + self.recovery_steps, self.end_step))
 
+    def skip_ahead(self, first: torch.Tensor) -> None:
+        """Start each world's current episode at its target ``first`` (N,) in ``[0, K)``.
+
+        The flights before it are dropped and the world's clock is shifted so that flight
+        ``first`` launches at step 0, as if the previous instant had just passed there; the
+        rest of the schedule keeps its spacing and the episode ends ``recovery_s`` after the
+        last instant as usual. ``first == 0`` leaves a world unchanged. Call it only while the
+        worlds are at episode step 0 (right after :meth:`resample`).
+        """
+        k = first.to(self.active).clamp(0, self.k_max - 1)
+        prev = self.hit_step[self._arange, (k - 1).clamp_min(0)]
+        offset = torch.where(k > 0, prev, torch.zeros_like(prev))
+        self.hit_step.sub_(offset.unsqueeze(-1))
+        self.launch_step.sub_(offset.unsqueeze(-1))
+        self.end_step.sub_(offset)
+        self.active.copy_(k)
+
     # ------------------------------------------------------------------ per step
     def _gather(self, field: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
         return field[self.idx[self._arange, k]]

@@ -124,7 +124,15 @@ class BadmintonRunner(OnPolicyRunner):
 
         Unlike rsl-rl, a NaN from the env (``check_for_nan``) is raised at the end of the
         rollout in which it appeared, before the returns and the update, not at its step.
+        ``init_at_random_ep_len`` asks the env to spread its first episodes over the schedule
+        (``BadmintonEnv.randomize_episode_phase``; rsl-rl's own version, a random episode
+        clock, would skip the scheduled instants).
         """
+        if init_at_random_ep_len:
+            if not hasattr(self.env, "randomize_episode_phase"):
+                raise TypeError(f"init_at_random_ep_len needs an env with randomize_episode_phase(); "
+                                f"{type(self.env).__name__} has none")
+            self.env.randomize_episode_phase()
         obs = self.env.get_observations().to(self.device)
         check_nan = self.cfg.get("check_for_nan", True)
         nan_flags = NanFlags(obs.keys(), self.device) if check_nan else None

@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> dict:
     rep = {"samples": a.samples, "fixed_base": not a.free_base, "action_clip": a.action_clip,
            "best_speed_along_n_mps": float(speeds.max()) if len(speeds) else None,
            "p90_speed_along_n_mps": float(np.percentile(speeds, 90)) if len(speeds) else None,
-           "swings_in_band": int(len(speeds)), "best": results[0] if results else None,
+           "swings_in_band": len(speeds), "best": results[0] if results else None,
            "joints": list(SWING_JOINTS)}
     b = rep["best"]
     print(f"best of {a.samples} random two-phase swings from the ready pose "

@@ -140,12 +140,19 @@ def _emulated(env):
     return env
 
 
-@pytest.mark.parametrize("extra", [(), ("env.termination.min_base_height=5.0",)],
-                         ids=["random-actions", "reset-every-step"])
-def test_env_step_is_graph_safe_on_cpu(make_env, extra):
-    # stage s3: randomisation, pushes and observation noise on, i.e. every random draw of a step
+@pytest.mark.parametrize("extra,phase", [((), False), (("env.termination.min_base_height=5.0",), False),
+                                         ((), True)],
+                         ids=["random-actions", "reset-every-step", "random-episode-phase"])
+def test_env_step_is_graph_safe_on_cpu(make_env, extra, phase):
+    # stage s3: randomisation, pushes and observation noise on, i.e. every random draw of a step;
+    # random-episode-phase: the runner's init_at_random_ep_len before the first step
     over = ("stage=s3", "env.domain_rand.push_interval_s=0.1", *extra)
     eager, graph = make_env(3, over), _emulated(make_env(3, over))
+    if phase:
+        for e in (eager, graph):
+            e.randomize_episode_phase()
+        assert torch.equal(eager.schedule.active, graph.schedule.active)
+        assert (eager.schedule.active > 0).any()  # (the seeded draw moves at least one world)
     g = torch.Generator().manual_seed(0)
     for t in range(30):
         a = 0.5 * torch.randn(3, 21, generator=g)

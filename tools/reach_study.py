@@ -100,9 +100,12 @@ class ReachIK:
         mujoco.mj_kinematics(self.m, d)
         mujoco.mj_comPos(self.m, d)
 
+    def _racket(self) -> tuple[np.ndarray, np.ndarray]:
+        """The racket centre and its face normal (the site's z-axis), world frame."""
+        return self.d.site_xpos[self.site], self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+
     def _errors(self, p_star: np.ndarray, n_star: np.ndarray) -> tuple[float, float]:
-        p = self.d.site_xpos[self.site]
-        n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+        p, n = self._racket()
         return (float(np.linalg.norm(p_star - p)),
                 float(math.acos(max(-1.0, min(1.0, float(n @ n_star))))))
 
@@ -117,8 +120,7 @@ class ReachIK:
         jp, jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
         for _ in range(iters):
             self._set(base, q)
-            p = self.d.site_xpos[self.site]
-            n = self.d.site_xmat[self.site].reshape(3, 3)[:, 2]
+            p, n = self._racket()
             e = np.concatenate([p_star - p, w_ori * np.cross(n, n_star)])
             mujoco.mj_jacSite(self.m, self.d, jp, jr, self.site)
             J = np.vstack([jp[:, cols], w_ori * jr[:, cols]])

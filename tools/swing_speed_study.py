@@ -24,24 +24,24 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "robots" / "humanoid21" / "scene.xml"
-SWING_JOINTS = ("waist_yaw", "right_shoulder_pitch", "right_shoulder_roll", "right_shoulder_yaw",
-                "right_elbow_pitch")
+from badminton_rl.sim.robot_spec import RACKET_ARM_JOINTS, SCENE_XML, WAIST_JOINTS
+
+SWING_JOINTS = (*WAIST_JOINTS, *RACKET_ARM_JOINTS)
 
 
 def ready_pose() -> dict[str, float]:
-    cfg = yaml.safe_load((ROOT / "conf" / "robot" / "humanoid21.yaml").read_text())
-    return dict(cfg.get("hold_pose") or {})
+    """The ``hold`` reward's ready pose, as the composed config has it (``robot.hold_pose``)."""
+    from badminton_rl.train import compose_config
+
+    return dict(compose_config().robot.hold_pose or {})
 
 
 class SwingSim:
     """One MuJoCo C world at the ready pose; ``play`` runs a two-phase swing."""
 
     def __init__(self, free_base: bool = False):
-        self.m = mujoco.MjModel.from_xml_path(str(SCENE))
+        self.m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
         self.d = mujoco.MjData(self.m)
         self.free_base = free_base
         key = self.m.key("home").id

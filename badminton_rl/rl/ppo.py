@@ -36,6 +36,12 @@ _LOSSES = ("value", "surrogate", "entropy")
 _STOCK_FLAGS = {"fused": None, "foreach": None, "capturable": False}
 
 
+def _fused_flags(lr: torch.Tensor) -> dict:
+    """The optimizer flags of the sync-free update: fused, and capturable on CUDA (graph
+    capture needs it)."""
+    return {"fused": True, "foreach": None, "capturable": lr.device.type == "cuda"}
+
+
 def _fused_adam(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Optimizer:
     """The same parameters and hyper-parameters in a fused Adam/AdamW with a tensor lr."""
     cls = type(old)
@@ -44,8 +50,7 @@ def _fused_adam(old: torch.optim.Optimizer, lr: torch.Tensor) -> torch.optim.Opt
     params = [p for g in old.param_groups for p in g["params"]]
     g = old.param_groups[0]
     new = cls(params, lr=lr, betas=g["betas"], eps=g["eps"], weight_decay=g["weight_decay"],
-              amsgrad=g["amsgrad"], fused=True,
-              capturable=lr.device.type == "cuda")  # graph capture needs the flag
+              amsgrad=g["amsgrad"], **_fused_flags(lr))
     if old.state:
         new.load_state_dict(old.state_dict())
     return new
@@ -215,7 +220,7 @@ class SyncFreePPO(PPO):
         out = super().load(loaded_dict, load_cfg, strict)
         self.learning_rate = float(self.learning_rate)
         for group in self.optimizer.param_groups:  # load_state_dict took the saved flags
-            group.update(fused=True, foreach=None, capturable=self._lr.device.type == "cuda")
+            group.update(**_fused_flags(self._lr))
         # the optimizer's state tensors are new objects now: a graph captured before would
         # update the old ones, so the next updates warm up and capture again
         self._graph, self._updates_done = None, 0

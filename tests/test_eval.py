@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from badminton_rl.eval.hits import evaluate
+from badminton_rl.eval.hits import evaluate, success_split
 
 
 class _Zero(torch.nn.Module):
@@ -44,3 +44,13 @@ def test_robot_mismatch_warns_only_for_another_robot():
     assert robot_mismatch({"stages": [{"robot_sha256": robot_files_sha256()}]}) is None
     msg = robot_mismatch({"stages": [{"robot_sha256": "0123456789abcdef"}]})
     assert msg is not None and "0123456789abcdef" in msg and robot_files_sha256() in msg
+
+
+def test_success_split_names_the_bound_a_hit_misses():
+    # hit 0 meets both bounds, 1 misses the position, 2 the normal, 3 both; the bounds are strict
+    pe = torch.tensor([0.05, 0.12, 0.09, 0.30])
+    oe = torch.tensor([0.10, 0.05, 0.25, 0.40])
+    assert success_split(pe, oe) == {"success_rate": 0.25, "position_ok_rate": 0.5,
+                                     "normal_ok_rate": 0.5}
+    assert success_split(torch.tensor([0.10]), torch.tensor([0.0]))["success_rate"] == 0.0
+    assert success_split(torch.zeros(0), torch.zeros(0))["success_rate"] == 0.0

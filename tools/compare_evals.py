@@ -20,6 +20,8 @@ from pathlib import Path
 #: (label, key path in the report, unit, lower is better)
 METRICS = (
     ("success", ("success_rate",), "", False),
+    ("within 0.10 m", ("position_ok_rate",), "", False),
+    ("within 0.2 rad", ("normal_ok_rate",), "", False),
     ("position error mean", ("position_error_m", "mean"), "m", True),
     ("normal error mean", ("normal_error_rad", "mean"), "rad", True),
     ("swing speed mean", ("swing_speed_mps", "mean"), "m/s", False),

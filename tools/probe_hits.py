@@ -49,6 +49,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--steps", type=int, default=330)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--stage", default="s2")
+    ap.add_argument("--dump", default=None,
+                    help="also torch.save the per-instant vectors (target, racket, normals, racket "
+                         "velocity, pelvis yaw frame) to this file for further analysis")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
 
@@ -79,6 +82,9 @@ def main(argv: list[str] | None = None) -> dict:
     nt, nr, v = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu(), torch.cat(v_rkt).cpu()
     if len(t) == 0:
         raise SystemExit(f"no scheduled instant in {a.steps} steps: run longer (--steps)")
+    if a.dump:
+        torch.save({"target": t, "racket": r, "target_normal": nt, "racket_normal": nr,
+                    "racket_vel": v}, a.dump)
     err = (r - t).norm(dim=-1)
     along, across, v_n = error_along_normal(r - t, nt, v)
     rep = {"instants": len(t),

@@ -13,6 +13,21 @@ from typing import Any
 
 import torch
 
+#: the paper's hit success: position error below POS_TOL (m) and normal error below ORI_TOL (rad)
+POS_TOL = 0.10
+ORI_TOL = 0.2
+
+
+def success_split(pos_err: torch.Tensor, ori_err: torch.Tensor) -> dict[str, float]:
+    """Which bound a hit misses: the fractions of instants within the position bound, within
+    the normal bound, and within both (the success rate)."""
+    if pos_err.numel() == 0:
+        return {"success_rate": 0.0, "position_ok_rate": 0.0, "normal_ok_rate": 0.0}
+    p_ok, o_ok = pos_err < POS_TOL, ori_err < ORI_TOL
+    return {"success_rate": (p_ok & o_ok).float().mean().item(),
+            "position_ok_rate": p_ok.float().mean().item(),
+            "normal_ok_rate": o_ok.float().mean().item()}
+
 
 def _stats(x: torch.Tensor) -> dict[str, float]:
     if x.numel() == 0:
@@ -64,11 +79,10 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
                   f"{falls} falls", flush=True)
     cat = lambda xs: torch.cat(xs)[:n_targets].cpu() if xs else torch.zeros(0)
     pe, oe, sp, sn = cat(pos), cat(ori), cat(speed), cat(speed_n)
-    ok = (pe < 0.10) & (oe < 0.2)
     n = int(pe.numel())
     return {
         "targets": n,
-        "success_rate": ok.float().mean().item() if n else 0.0,
+        **success_split(pe, oe),
         "position_error_m": _stats(pe),
         "normal_error_rad": _stats(oe),
         "swing_speed_mps": _stats(sp),

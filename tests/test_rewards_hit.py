@@ -179,3 +179,26 @@ def test_racket_approach_lead_speed_pulls_back_along_the_normal():
     s.racket.pos_w[:] = 0.0
     s.racket.pos_w[:, 0] = -3.0 * s.target.time_to_hit
     approx(hit.racket_approach(s, lead_speed=3.0), 1.0)
+
+
+def test_hit_stance_pays_for_the_target_at_the_offset_in_the_pelvis_frame():
+    s = MdpState.zeros(5)
+    s.target.targets_left[:] = torch.tensor([1, 1, 1, 1, 0])
+    s.target.time_to_hit[:] = torch.tensor([0.3, 0.3, 0.3, 0.9, 0.3])
+    # target 0.15 m behind the pelvis (x) and 0.1 m left of it, pelvis facing the net (yaw 0)
+    s.target.pos_w[:, 0] = -0.15
+    s.target.pos_w[:, 1] = 0.1
+    s.target.pos_w[:, 2] = 1.6  # height plays no part
+    kw = {"offset": (-0.15, 0.1), "sigma": 0.2, "window_before": 0.6}
+    # at the offset inside the window: 1; outside the window or with no target pending: 0
+    approx(hit.hit_stance(s, **kw), [1.0, 1.0, 1.0, 0.0, 0.0])
+    # 0.2 m off the offset: e^-1 (Gaussian in the distance, sigma in m)
+    s.robot.base_pos_w[1, 0] = -0.2  # pelvis 0.2 m further back: the target is 0.05 m ahead
+    approx(hit.hit_stance(s, **kw)[1], math.exp(-1.0))
+    # the offset is read in the pelvis' yaw frame: a pelvis turned by +90 deg (facing +y) has
+    # the target at offset (x, y) = (-0.15, 0.1) when it sits at world (-0.1, -0.15)
+    s.robot.base_yaw[2] = math.pi / 2
+    s.target.pos_w[2, 0], s.target.pos_w[2, 1] = -0.1, -0.15
+    approx(hit.hit_stance(s, **kw)[2], 1.0)
+    s.robot.base_yaw[2] = 0.0
+    assert hit.hit_stance(s, **kw)[2] < 0.5  # not with the pelvis facing the net

@@ -144,6 +144,25 @@ def test_racket_reaches_the_dataset_targets(small_dataset_path, load_tool) -> No
         abs(reached["right_shoulder_pitch"] - home["right_shoulder_pitch"]) / 0.25, rel=0.2)
 
 
+
+def test_stance_map_holds_the_pelvis_and_finds_targets_ahead_out_of_reach(small_dataset_path,
+                                                                         load_tool) -> None:
+    """With the pelvis held at home, the arm reaches targets a little behind the pelvis (the
+    mount's region, TRAINING.md "S2, run 4") and none 0.4 m ahead of it; the pelvis never moves."""
+    rs = load_tool("reach_study")
+    cells = rs.main(["--dataset", str(small_dataset_path), "--targets", "12", "--limit-ratio",
+                     "0.9", "--seed", "3", "--pos-tol", "0.1", "--ori-tol", "0.2",
+                     "--stance-x", "-0.15", "0.4", "--stance-y", "0.1"])
+    reach = {c["x"]: c["reachable"] for c in cells}
+    assert reach[-0.15] >= 0.6 and reach[0.4] == 0.0, cells
+    ik = rs.ReachIK(limit_ratio=0.9, fix_base=True)
+    p_star = np.array([ik.q0[0] + 0.4, ik.q0[1], 1.55])
+    ik.solve(p_star, np.array([0.4, 0.0, 0.9165]), 2, 50, np.random.default_rng(0))
+    np.testing.assert_allclose(ik.d.qpos[0:7], ik.q0[0:7], atol=1e-12)
+    with pytest.raises(ValueError, match="fix_base"):
+        rs.stance_map(rs.ReachIK(), np.ones(1), np.ones((1, 3)), [0.0], [0.0], 1, 1,
+                      np.random.default_rng(0), 0.1, 0.2)
+
 # ----------------------------------------------------------------------------- racket
 def test_racket_geometry_and_site_axes(model: mujoco.MjModel) -> None:
     m = model

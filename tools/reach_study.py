@@ -24,6 +24,12 @@ the forearm), and v2, today's MJCF, is v1 with tilt -25 and roll -15. Every (til
 is tried: this is what a fixed grip without a wrist decides. Kinematics only (no balance,
 no speed), so a reachable pose is necessary for a hit, not sufficient.
 
+``--stance-x X... [--stance-y Y...]`` maps the stances instead: the pelvis held at home (position
+and yaw; the legs as above), each target's height and normal placed at every offset (x ahead of
+the pelvis, y left of it), the reachable fraction per offset. Where the feet must bring the
+pelvis for the arm to hit: ``--targets 60 --seed 3 --limit-ratio 0.9 --pos-tol 0.1 --ori-tol
+0.2 --stance-x -0.5 -0.4 ... 0.4 --stance-y -0.7 -0.5 -0.3 -0.1 0.1 0.3`` (TRAINING.md).
+
 It also prints, per arm joint, the policy action that holds the reached poses, ``(q -
 q_home) / --action-scale`` (mean and p90 of its magnitude over the reached targets): how far
 from the home pose, in action units, the policy must push the arm to hit.
@@ -68,7 +74,7 @@ def xyaxes_quat(xyaxes: list[float]) -> np.ndarray:
 class ReachIK:
     def __init__(self, roll_deg: float = 0.0, limit_ratio: float = 0.95, max_yaw: float = 0.5,
                  tilt_deg: float = 0.0, base_xyaxes: list[float] | None = None,
-                 drop: float = 0.0, lean: float = 0.0):
+                 drop: float = 0.0, lean: float = 0.0, fix_base: bool = False):
         self.m = mujoco.MjModel.from_xml_path(str(ROOT / "robots" / "humanoid21" / "scene.xml"))
         self.d = mujoco.MjData(self.m)
         m = self.m
@@ -87,6 +93,7 @@ class ReachIK:
         mid, half = (lo + hi) / 2, (hi - lo) / 2 * limit_ratio
         self.lo, self.hi = mid - half, mid + half
         self.max_yaw, self.drop, self.lean = max_yaw, drop, lean
+        self.fix_base = fix_base  # pelvis position and yaw held at home: the arm (and legs) only
 
     def _set(self, base: dict, q: np.ndarray) -> None:
         d = self.d
@@ -114,7 +121,7 @@ class ReachIK:
         """Damped least squares over the pelvis (free joint dofs: x, y (0, 1), yaw (5); with
         ``legs`` also height (2) and pitch about its own y (4), standing in for a crouch and a
         lean, bounded by ``drop`` (m, down only) and ``lean`` (rad)) and the arm."""
-        dofs = [0, 1] + ([2, 4] if legs else []) + [5]
+        dofs = ([] if self.fix_base else [0, 1]) + ([2, 4] if legs else []) + ([] if self.fix_base else [5])
         cols = np.array(dofs + self.arm_dofs)
         nb = len(dofs)
         jp, jr = np.zeros((3, self.m.nv)), np.zeros((3, self.m.nv))
@@ -126,10 +133,10 @@ class ReachIK:
             J = np.vstack([jp[:, cols], w_ori * jr[:, cols]])
             dq = 0.5 * J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)
             step = dict(zip(dofs, dq[:nb]))
-            base = {"xy": base["xy"] + dq[0:2],
+            base = {"xy": base["xy"] + np.array([step.get(0, 0.0), step.get(1, 0.0)]),
                     "z": float(np.clip(base["z"] + step.get(2, 0.0), -self.drop, 0.0)),
                     "pitch": float(np.clip(base["pitch"] + step.get(4, 0.0), -self.lean, self.lean)),
-                    "yaw": float(np.clip(base["yaw"] + step[5], -self.max_yaw, self.max_yaw))}
+                    "yaw": float(np.clip(base["yaw"] + step.get(5, 0.0), -self.max_yaw, self.max_yaw))}
             q = np.clip(q + dq[nb:], self.lo, self.hi)
         self._set(base, q)
         return base, q
@@ -147,8 +154,8 @@ class ReachIK:
         best, self.best_q = (math.inf, math.inf), None
         legs = self.drop > 0 or self.lean > 0
         for s in range(starts):
-            base = {"xy": p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2), "z": 0.0,
-                    "pitch": 0.0, "yaw": 0.0}
+            xy = np.zeros(2) if self.fix_base else p_star[:2] - self.q0[:2] + rng.normal(0, 0.2, 2)
+            base = {"xy": xy, "z": 0.0, "pitch": 0.0, "yaw": 0.0}
             q = self.q0[self.qadr].copy() if s == 0 else rng.uniform(self.lo, self.hi)
             base, q = self._descend(base, q, p_star, n_star, iters, False, w_ori)
             results = [(self._errors(p_star, n_star), q.copy())]
@@ -168,6 +175,45 @@ def load_targets(path: Path, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]
     idx = torch.randperm(len(pos), generator=torch.Generator().manual_seed(seed))[:n]
     normal = quat_axis(quat[idx], 2)  # n*: the target frame's z-axis
     return pos[idx].numpy().astype(float), normal.numpy().astype(float)
+
+
+def stance_map(ik: ReachIK, heights: np.ndarray, normals: np.ndarray, xs: list[float],
+               ys: list[float], starts: int, iters: int, rng: np.random.Generator,
+               pos_tol: float, ori_tol: float) -> list[dict]:
+    """Which stances can hit: for each offset ``(x, y)`` of the target from the pelvis (m, the
+    home pelvis frame: x forward to the net, y left) the fraction of the targets (their heights
+    and normals n*) that the arm reaches within both tolerances with the pelvis held at home
+    (``ik.fix_base``), and the median errors."""
+    if not ik.fix_base:
+        raise ValueError("stance_map needs a ReachIK with fix_base=True")
+    cells = []
+    for x in xs:
+        for y in ys:
+            err = np.array([ik.solve(np.array([ik.q0[0] + x, ik.q0[1] + y, h]), n, starts, iters,
+                                     rng, pos_tol=pos_tol, ori_tol=ori_tol)
+                            for h, n in zip(heights, normals)])
+            ok = (err[:, 0] < pos_tol) & (err[:, 1] < ori_tol)
+            cells.append({"x": x, "y": y, "reachable": float(ok.mean()),
+                          "pos_err_p50_m": float(np.median(err[:, 0])),
+                          "ori_err_p50_rad": float(np.median(err[:, 1]))})
+    return cells
+
+
+def _stance_main(a: argparse.Namespace, pos: np.ndarray, normal: np.ndarray) -> list[dict]:
+    ik = ReachIK(a.roll[0], a.limit_ratio, a.max_yaw, a.tilt[0], a.base_xyaxes, a.drop, a.lean,
+                 fix_base=True)
+    cells = stance_map(ik, pos[:, 2], normal, a.stance_x, a.stance_y, a.starts, a.iters,
+                       np.random.default_rng(a.seed), a.pos_tol, a.ori_tol)
+    print(f"reachable fraction of {a.targets} targets (heights and normals) with the pelvis held "
+          f"at home, within {a.pos_tol} m and {a.ori_tol} rad; rows: target x ahead of the "
+          "pelvis (m), columns: y left of it (m)")
+    print("x \\ y  " + "".join(f"{y:>8.2f}" for y in a.stance_y))
+    for x in a.stance_x:
+        row = [c for c in cells if c["x"] == x]
+        print(f"{x:+6.2f}  " + "".join(f"{c['reachable']:>8.2f}" for c in row), flush=True)
+    if a.out:
+        Path(a.out).write_text(json.dumps({"args": vars(a), "cells": cells}, indent=2))
+    return cells
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -191,9 +237,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--lean", type=float, default=0.0,
                     help="also let the pelvis pitch up to this much (rad): a lean")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stance-x", type=float, nargs="+", default=None,
+                    help="instead: the stance map, pelvis held at home, the targets placed at "
+                         "each offset (x, y) from it (m): these x values (forward) ...")
+    ap.add_argument("--stance-y", type=float, nargs="+", default=[-0.6, -0.3, 0.0, 0.3],
+                    help="... and these y values (left)")
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
     pos, normal = load_targets(Path(a.dataset), a.targets, a.seed)
+    if a.stance_x is not None:
+        return _stance_main(a, pos, normal)
     rows = []
     for tilt, roll in [(t, r) for t in a.tilt for r in a.roll]:
         ik = ReachIK(roll, a.limit_ratio, a.max_yaw, tilt, a.base_xyaxes, a.drop, a.lean)

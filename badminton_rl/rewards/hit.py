@@ -115,6 +115,33 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
 
 
 @reward_term(kind="reward")
+def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma: float = 0.2,
+               window_before: float = 0.6) -> torch.Tensor:
+    """Pre-hit footwork (ours, not the paper's): ``exp(-|e|^2 / sigma^2)`` with ``e`` the
+    target's horizontal offset from the pelvis, in the pelvis' yaw frame (x forward, y left),
+    minus ``offset`` (m), in every control step of the last ``window_before`` seconds before a
+    scheduled instant (``0 < time_to_hit <= window_before``, a target pending); 0 elsewhere.
+    Range [0, 1]; ``sigma`` in m.
+
+    Why: the paper's ``target_approach`` pays for the pelvis anywhere within 0.3 m of the
+    target, but the arm can present the face only from some of those stances: with the pelvis
+    held, a target more than ~0.1 m ahead of it is out of reach at the required normal
+    (``tools/reach_study.py --stance-x ...``), and the S2 policy of iteration 4153 hits none of
+    the targets it meets more than 0.1 m ahead (TRAINING.md, "S2, run 4"). The default offset is
+    the middle of the stance map's reachable region (target 0.15 m behind the pelvis).
+    """
+    d = s.target.pos_w[:, :2] - s.robot.base_pos_w[:, :2]
+    yaw = s.robot.base_yaw.reshape(-1)
+    c, si = torch.cos(yaw), torch.sin(yaw)
+    ex = c * d[:, 0] + si * d[:, 1] - offset[0]
+    ey = -si * d[:, 0] + c * d[:, 1] - offset[1]
+    r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
+    t = s.target.time_to_hit
+    active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
+    return torch.where(active, r, torch.zeros_like(r))
+
+
+@reward_term(kind="reward")
 def y_align(s: MdpState, *, window_before: float = 0.5, window_after: float = 0.2) -> torch.Tensor:
     """The paper's r_y-align, ``(y_racket . y_world)^2``, around a hit only.
 

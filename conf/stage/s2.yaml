@@ -42,6 +42,13 @@ rewards:
   racket_approach:
     weight: 100.0
     params: {window_before: 0.4, sigma_p: 0.25, sigma_r: 1.0, lead_speed: 2.0}
+  # ours, not the paper's, off by default (weight null) until a GPU run has tried it: the pelvis
+  # placed so that the target sits at `offset` (m, pelvis yaw frame, x forward, y left) in the
+  # last window_before s before each instant; the arm cannot present the face to a target ahead
+  # of the pelvis (TRAINING.md "S2, run 4"). Try: stage.rewards.hit_stance.weight=50.
+  hit_stance:
+    weight: null
+    params: {offset: [-0.15, 0.0], sigma: 0.2, window_before: 0.6}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}

@@ -19,5 +19,6 @@ rewards:
   sym_step: {weight: null}
   target_approach: {weight: null}
   racket_approach: {weight: null}
+  hit_stance: {weight: null}
   dof_torque_limit: {weight: -0.5}
   swing: {params: {sigma_p: 0.1, sigma_r: 1.0}}

@@ -30,7 +30,7 @@ from tensordict import TensorDict
 from badminton_rl.envs.config import EnvConfig
 from badminton_rl.envs.datasets import load_or_generate
 from badminton_rl.envs.hitlog import HitLog
-from badminton_rl.envs.stage import build_stage
+from badminton_rl.envs.stage import build_stage, inherited_sigmas
 from badminton_rl.envs.step_graph import StepGraphs
 from badminton_rl.math3d import quat_from_yaw
 from badminton_rl.mdp import observations as obs_mod
@@ -77,6 +77,10 @@ class BadmintonEnv(VecEnv):
         # terms computed per step: the actor's and the history frame's, each once
         self._obs_terms = list(dict.fromkeys(cfg.obs.actor_terms + obs_mod.HISTORY_TERMS))
         self.rewards, self.curriculum = build_stage(stage, n, dev, self.dt)
+        self.stage_name = str(stage.get("name", ""))
+        # inherit_sigmas (S3): a resume takes the swing sigmas where S2's curriculum left them
+        self._inherit_sigmas = bool(stage.get("inherit_sigmas", False))
+        self.inherited_sigmas: dict | None = None
         self._compute_rewards = self.rewards.compute
         self._sigmas: dict[str, torch.Tensor] = {}
         self.rand = DomainRandomizer(self.sim, cfg.domain_rand, cfg.robot.base_body,
@@ -378,10 +382,30 @@ class BadmintonEnv(VecEnv):
     def state_dict(self) -> dict:
         """Training state of the env that a resume must restore (the S2 curriculum)."""
         return {"iteration": self.iteration,
-                "curriculum": None if self.curriculum is None else self.curriculum.state_dict()}
+                "curriculum": None if self.curriculum is None else self.curriculum.state_dict(),
+                "inherited_sigmas": self.inherited_sigmas}
 
     def load_state_dict(self, sd: dict) -> None:
         self.iteration = int(sd.get("iteration", 0))
         if self.curriculum is not None and sd.get("curriculum") is not None:
             self.curriculum.load_state_dict(sd["curriculum"])
             self._set_sigmas(self.curriculum.sigmas())
+        elif self.curriculum is None and self._inherit_sigmas:
+            self._inherit(sd)
+
+    def _inherit(self, sd: dict) -> None:
+        """``inherit_sigmas``: the resumed checkpoint's last curriculum sigmas (or the ones it
+        inherited itself) replace this stage's fixed params of that term."""
+        got = inherited_sigmas(sd)
+        if got is None or got[0] not in self.rewards.term_names:
+            return
+        if self._graphs is not None:
+            raise RuntimeError("load_state_dict after the step graphs were captured: the "
+                               "inherited sigmas would not reach them; load before stepping")
+        term, sig = got
+        own = {k: self.rewards.params[term][k] for k in sig}
+        self.rewards.set_params(term, **sig)
+        self.inherited_sigmas = {"term": term, **sig}
+        print(f"[badminton_rl] {self.stage_name}: {term} sigmas from the resumed checkpoint "
+              f"(inherit_sigmas): sigma_p {sig['sigma_p']:.4g}, sigma_r {sig['sigma_r']:.4g} "
+              f"(this stage's config: {own['sigma_p']:.4g}, {own['sigma_r']:.4g})", flush=True)

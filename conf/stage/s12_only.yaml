@@ -10,6 +10,8 @@ defaults:
 name: s12_only
 previous: s2
 curriculum: null
+# the same sigmas as S3 (conf/stage/s3.yaml): where the S2 curriculum left them
+inherit_sigmas: true
 
 rewards:
   swing: {params: {sigma_p: 0.1, sigma_r: 1.0}}

@@ -1,6 +1,6 @@
 # S3, task-focused refinement: S2 minus the gait-shaping terms and the target approach (they
 # interfere with the hitting objective), a stronger torque-limit cost, the swing tolerances
-# fixed at their tight values, and domain randomisation and observation noise on for sim2real.
+# fixed at S2's last (tight) values, and domain randomisation and observation noise on for sim2real.
 # Resumes from the S2 checkpoint (resume=<s2 run>). A delta over s2 (weight: null drops a term).
 defaults:
   - s2
@@ -11,6 +11,9 @@ previous: s2
 domain_rand: true
 obs_noise: true
 curriculum: null
+# a resume from S2 keeps the swing sigmas where S2's curriculum left them (its tight end, or
+# past it); the params below hold only where the checkpoint has no curriculum (e.g. S1 -> S3)
+inherit_sigmas: true
 
 rewards:
   feet_height: {weight: null}

@@ -1,0 +1,58 @@
+"""S3 keeps the swing sigmas where S2's curriculum left them (``inherit_sigmas: true``)."""
+
+import pytest
+
+from badminton_rl.envs.stage import inherited_sigmas
+from badminton_rl.rewards import SigmaCurriculum
+
+CUR = {"term": "swing", "mode": "error", "schedule": "geometric", "sigma_p": [2.0, 0.009103],
+       "sigma_r": [8.0, 0.18946], "num_levels": 18, "patience": 20, "error_ratio": 0.5}
+
+
+def _s2_state(level: int) -> dict:
+    c = SigmaCurriculum(CUR)
+    c.level, c.progress = level, level / 18
+    return {"iteration": 4153, "curriculum": c.state_dict()}
+
+
+def test_sigmas_come_from_the_curriculum_state():
+    term, sig = inherited_sigmas(_s2_state(12))
+    assert term == "swing"
+    # level 12 of 18 on the geometric schedule: 2.0 * (0.009103 / 2.0) ** (12 / 18)
+    assert sig["sigma_p"] == pytest.approx(2.0 * (0.009103 / 2.0) ** (12 / 18))
+    assert sig["sigma_r"] == pytest.approx(8.0 * (0.18946 / 8.0) ** (12 / 18))
+    assert sig["sigma_p"] == pytest.approx(0.0549, abs=5e-4)  # run 4's last value
+
+
+def test_a_saved_inheritance_wins_and_nothing_gives_none():
+    state = {"curriculum": None,
+             "inherited_sigmas": {"term": "swing", "sigma_p": 0.05, "sigma_r": 0.6}}
+    assert inherited_sigmas(state) == ("swing", {"sigma_p": 0.05, "sigma_r": 0.6})
+    assert inherited_sigmas({"iteration": 388, "curriculum": None}) is None  # an S1 checkpoint
+    assert inherited_sigmas(None) is None
+
+
+def test_s3_env_takes_s2s_last_sigmas_and_keeps_them_across_chunks(make_env):
+    s2 = make_env(overrides=("stage=s2", "stage.curriculum.num_levels=18",
+                             "stage.curriculum.sigma_p=[2.0,0.009103]",
+                             "stage.curriculum.sigma_r=[8.0,0.18946]"))
+    s2.curriculum.level, s2.curriculum.progress = 12, 12 / 18
+    state = s2.state_dict()
+    want = s2.curriculum.sigmas()
+    s3 = make_env(overrides=("stage=s3",))
+    assert s3.rewards.params["swing"]["sigma_p"] == pytest.approx(0.1)  # the config's value
+    s3.load_state_dict(state)
+    got = s3.rewards.params["swing"]
+    assert got["sigma_p"] == pytest.approx(want["sigma_p"]) and got["sigma_p"] < 0.06
+    assert got["sigma_r"] == pytest.approx(want["sigma_r"])
+    # the next S3 chunk resumes an S3 checkpoint, which has no curriculum: it keeps them
+    again = make_env(overrides=("stage=s3",))
+    again.load_state_dict(s3.state_dict())
+    assert again.rewards.params["swing"]["sigma_p"] == pytest.approx(want["sigma_p"])
+    # without the flag the stage's own params hold; after S1 (no curriculum) too
+    fixed = make_env(overrides=("stage=s3", "stage.inherit_sigmas=false"))
+    fixed.load_state_dict(state)
+    assert fixed.rewards.params["swing"]["sigma_p"] == pytest.approx(0.1)
+    after_s1 = make_env(overrides=("stage=s3",))
+    after_s1.load_state_dict({"iteration": 388, "curriculum": None})
+    assert after_s1.rewards.params["swing"]["sigma_p"] == pytest.approx(0.1)

@@ -64,6 +64,20 @@ def test_invalid_world_detected(sim):
     assert not sim.invalid_worlds().any()
 
 
+def test_solver_caps_are_not_invalid_but_buffer_overflows_are(sim):
+    """The solver's and the line search's iteration caps leave a valid state (the best iterate
+    is applied); a constraint-buffer overflow does not."""
+    import mujoco_warp as mjw
+
+    flags = mjw._src.types.OverflowType
+    sim.reset(torch.ones(4, dtype=torch.bool))
+    sim.overflow.copy_(torch.tensor([int(flags.ITERATIONS), int(flags.LS_ITERATIONS),
+                                     int(flags.NEFC), int(flags.LS_ITERATIONS | flags.NEFC)],
+                                    dtype=sim.overflow.dtype))
+    assert sim.invalid_worlds().tolist() == [False, False, True, True]
+    sim.overflow.zero_()
+
+
 def test_per_world_model_fields():
     sim = BatchedSim(SimConfig(scene=TWO_LINK, nworld=3, nconmax=8, njmax=32,
                                randomize_fields=["geom_friction", "dof_frictionloss"]))

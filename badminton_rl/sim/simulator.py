@@ -49,10 +49,14 @@ DEFAULT_SCENE = "robots/humanoid21/scene.xml"
 RANDOMIZABLE_FIELDS = ("geom_friction", "body_ipos", "body_inertia", "body_mass",
                        "dof_frictionloss", "dof_damping", "dof_armature")
 
-# Overflow bits that make a world's physics invalid. Hitting the solver's iteration cap is
-# reported by MuJoCo-Warp as an overflow bit too, but the state stays valid: not counted.
-_FATAL_OVERFLOW = int(mjw._src.types.OverflowType.ALL) & ~int(
-    mjw._src.types.OverflowType.ITERATIONS)
+# Overflow bits that make a world's physics invalid. Hitting the solver's iteration cap or the
+# line search's (``ls_iterations``) is reported by MuJoCo-Warp as an overflow bit too, but the
+# step still applies the best iterate found and the state stays valid: not counted. (Until
+# session 6 the line-search bit counted, and ended ~12 % of the episodes under S3's
+# randomisation as invalid: TRAINING.md.)
+_SOLVER_CAPS = int(mjw._src.types.OverflowType.ITERATIONS) | int(
+    mjw._src.types.OverflowType.LS_ITERATIONS)
+_FATAL_OVERFLOW = int(mjw._src.types.OverflowType.ALL) & ~_SOLVER_CAPS
 
 
 @dataclass

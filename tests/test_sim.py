@@ -75,6 +75,9 @@ def test_solver_caps_are_not_invalid_but_buffer_overflows_are(sim):
                                      int(flags.NEFC), int(flags.LS_ITERATIONS | flags.NEFC)],
                                     dtype=sim.overflow.dtype))
     assert sim.invalid_worlds().tolist() == [False, False, True, True]
+    rep = sim.overflow_report()
+    assert rep["ITERATIONS"] == 1 and rep["LS_ITERATIONS"] == 2 and rep["NEFC"] == 2
+    assert sum(rep.values()) == 5
     sim.overflow.zero_()
 
 

@@ -321,6 +321,11 @@ class BadmintonEnv(VecEnv):
         log = self.hitlog.flush()
         log["Perf/env_steps_per_s"] = (self._steps_since_flush * self.num_envs
                                        / max(now - self._flush_wall, 1e-9))
+        # worlds with a MuJoCo-Warp overflow bit set (fatal ones end the episode as invalid;
+        # the solver's and line search's iteration caps do not): the ones that occur
+        for flag, n in self.sim.overflow_report().items():
+            if n:
+                log[f"Sim/worlds_with_{flag}"] = float(n)
         if self.curriculum is not None:
             self.iteration += 1
             sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"),

@@ -348,11 +348,14 @@ class BatchedSim:
         return bad
 
     def overflow_report(self) -> dict[str, int]:
-        """Number of worlds with each overflow bit set right now (host sync: not per step)."""
+        """Number of worlds with each overflow bit set right now (the bits stay set until the
+        world is reset); one host sync: not per step."""
         types = mjw._src.types.OverflowType
-        ov = self.overflow
-        return {flag.name: int(((ov & int(flag)) != 0).sum().item())
-                for flag in types if flag not in (types.NONE, types.ALL)}
+        flags = [f for f in types if f not in (types.NONE, types.ALL)]
+        bits = torch.tensor([int(f) for f in flags], dtype=self.overflow.dtype,
+                            device=self.overflow.device)
+        counts = ((self.overflow.unsqueeze(-1) & bits) != 0).sum(0).tolist()
+        return {f.name: int(n) for f, n in zip(flags, counts)}
 
     @property
     def nq(self) -> int:

@@ -48,7 +48,7 @@ rewards:
   # of the pelvis (TRAINING.md "S2, run 4"). Try: stage.rewards.hit_stance.weight=50.
   hit_stance:
     weight: null
-    params: {offset: [-0.15, 0.0], sigma: 0.2, window_before: 0.6}
+    params: {offset: [-0.15, 0.0], sigma: 0.4, window_before: 0.6}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}

@@ -36,3 +36,6 @@ algorithm:
   use_clipped_value_loss: true
   schedule: adaptive
   desired_kl: 0.01
+  # rsl-rl's bf16 autocast of the update's forward passes (both PPO classes honour it); off as in
+  # the paper. A throughput candidate for issue 8 (BENCHMARKS.md), not validated for learning.
+  use_mixed_precision: false

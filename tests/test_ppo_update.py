@@ -178,3 +178,19 @@ def test_cuda_graph_update_matches_eager_on_gpu():
     resumed.load(ours.save(), None, True)
     _updates(resumed, 2, "cuda")
     assert resumed._graph is not None
+
+
+def test_update_matches_rsl_rl_with_bf16_autocast():
+    """``use_mixed_precision`` (bf16 autocast, an issue-8 candidate) is honoured by both, in the
+    same way: the same losses and weights as rsl-rl's bf16 update (to ~1e-7 here), not the fp32
+    ones (bf16 changes the surrogate loss by up to ~30 % on these small rollouts)."""
+    ref, ours = _pair(0.01, use_mixed_precision=True)
+    fp32, _ = _pair(0.01)
+    a, b, c = _updates(ref, 2, "cpu"), _updates(ours, 2, "cpu"), _updates(fp32, 2, "cpu")
+    for (la, _), (lb, _) in zip(a, b):
+        for k in la:
+            assert lb[k] == pytest.approx(la[k], rel=1e-4, abs=1e-6), k
+    for pa, pb in zip(_params(ref), _params(ours)):
+        torch.testing.assert_close(pb, pa, rtol=1e-4, atol=1e-5)
+    # and the flag does act: the bf16 losses are not the fp32 ones
+    assert any(a[i][0][k] != c[i][0][k] for i in range(2) for k in a[i][0])

@@ -50,8 +50,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--stage", default="s2")
     ap.add_argument("--dump", default=None,
-                    help="also torch.save the per-instant vectors (target, racket, normals, racket "
-                         "velocity, pelvis yaw frame) to this file for further analysis")
+                    help="also torch.save the per-instant vectors (target and racket relative to "
+                         "the pelvis, normals, racket and pelvis velocities; pelvis yaw frame) "
+                         "to this file for further analysis")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
 
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> dict:
                           *a.overrides])
     env = BadmintonEnv(env_config_from_hydra(cfg))
     policy = torch.jit.load(a.policy, map_location=env.device).eval()
-    tgt, rkt, n_tgt, n_rkt, v_rkt = [], [], [], [], []
+    tgt, rkt, n_tgt, n_rkt, v_rkt, v_base = [], [], [], [], [], []
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(a.steps):
@@ -78,13 +79,14 @@ def main(argv: list[str] | None = None) -> dict:
             n_tgt.append(_yaw_frame(quat_axis(s.target.quat_w[m], 2), yaw))
             n_rkt.append(_yaw_frame(quat_axis(s.racket.quat_w[m], 2), yaw))
             v_rkt.append(_yaw_frame(s.racket.lin_vel_w[m], yaw))
+            v_base.append(_yaw_frame(s.robot.base_lin_vel_w[m], yaw))
     t, r = torch.cat(tgt).cpu(), torch.cat(rkt).cpu()
     nt, nr, v = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu(), torch.cat(v_rkt).cpu()
     if len(t) == 0:
         raise SystemExit(f"no scheduled instant in {a.steps} steps: run longer (--steps)")
     if a.dump:
         torch.save({"target": t, "racket": r, "target_normal": nt, "racket_normal": nr,
-                    "racket_vel": v}, a.dump)
+                    "racket_vel": v, "pelvis_vel": torch.cat(v_base).cpu()}, a.dump)
     err = (r - t).norm(dim=-1)
     along, across, v_n = error_along_normal(r - t, nt, v)
     rep = {"instants": len(t),

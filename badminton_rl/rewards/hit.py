@@ -115,7 +115,7 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
 
 
 @reward_term(kind="reward")
-def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma: float = 0.2,
+def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma: float = 0.4,
                window_before: float = 0.6) -> torch.Tensor:
     """Pre-hit footwork (ours, not the paper's): ``exp(-|e|^2 / sigma^2)`` with ``e`` the
     target's horizontal offset from the pelvis, in the pelvis' yaw frame (x forward, y left),

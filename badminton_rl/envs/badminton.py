@@ -179,6 +179,7 @@ class BadmintonEnv(VecEnv):
         self.timers.update(feet["contact"], feet["pos_w"][..., 2])
         state = self._read_state(feet)
         invalid = self.sim.invalid_worlds()
+        self.sim.tally_overflow()  # before the resets clear the bits
         reward = torch.nan_to_num(self._compute_rewards(state), nan=0.0, posinf=0.0, neginf=0.0)
         reward = torch.where(invalid, 0.0, reward)
         self.hitlog.record(state, self.dt)
@@ -195,6 +196,7 @@ class BadmintonEnv(VecEnv):
 
     def _seg_reset_write(self) -> None:
         self.sim.reset_write(self._reset_mask, qpos=self._spawn)
+        self.sim.mark_overflow_seen()  # after reset_data; bits the forward raises count next step
 
     def _seg_observe(self) -> None:
         """After the resets: fresh episode bookkeeping, the new state and the observations."""
@@ -321,11 +323,10 @@ class BadmintonEnv(VecEnv):
         log = self.hitlog.flush()
         log["Perf/env_steps_per_s"] = (self._steps_since_flush * self.num_envs
                                        / max(now - self._flush_wall, 1e-9))
-        # worlds with a MuJoCo-Warp overflow bit set (fatal ones end the episode as invalid;
-        # the solver's and line search's iteration caps do not): the ones that occur
-        for flag, n in self.sim.overflow_report().items():
-            if n:
-                log[f"Sim/worlds_with_{flag}"] = float(n)
+        # MuJoCo-Warp overflow events since the last flush, per bit that occurred (a fatal bit
+        # ends its world's episode as invalid; the solver's and line search's caps do not)
+        for flag, n in self.sim.pop_overflow_events().items():
+            log[f"Sim/overflow_events_{flag}"] = float(n)
         if self.curriculum is not None:
             self.iteration += 1
             sig = self.curriculum.update(self.iteration, log.get("Hit/success_rate"),

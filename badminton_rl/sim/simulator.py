@@ -169,6 +169,14 @@ class BatchedSim:
         self.actuator_force = t(d.actuator_force)
         self.overflow = t(d.overflow)
         self.time = t(d.time)
+        # overflow events per bit (a world raising a bit it did not have), tallied on the device
+        flags = [f for f in mjw._src.types.OverflowType
+                 if f not in (mjw._src.types.OverflowType.NONE, mjw._src.types.OverflowType.ALL)]
+        self._ov_names = [f.name for f in flags]
+        self._ov_bits = torch.tensor([int(f) for f in flags], dtype=self.overflow.dtype,
+                                     device=self.overflow.device)
+        self._ov_seen = torch.zeros_like(self.overflow)
+        self._ov_events = torch.zeros(len(flags), dtype=torch.long, device=self.overflow.device)
         self._reset_mask = t(self._reset_mask_wp)
 
         key = self.mjm.key(self.key_id)
@@ -347,15 +355,31 @@ class BatchedSim:
         bad |= ~torch.isfinite(self.qpos).all(-1) | ~torch.isfinite(self.qvel).all(-1)
         return bad
 
+    def tally_overflow(self) -> None:
+        """Count the overflow bits raised since the last :meth:`mark_overflow_seen`, per bit
+        (device-side, no sync, graph-safe). MuJoCo-Warp's bits stay set until a world's reset,
+        and a reset clears them, so call it after the physics and before the resets (a fatal
+        bit is counted once, at the step its world is found invalid; a solver cap once per
+        episode of its world)."""
+        new = self.overflow & ~self._ov_seen
+        self._ov_events += ((new.unsqueeze(-1) & self._ov_bits) != 0).sum(0)
+        self._ov_seen |= self.overflow
+
+    def mark_overflow_seen(self) -> None:
+        """After the resets: what is set now (cleared bits of reset worlds) is the baseline."""
+        self._ov_seen.copy_(self.overflow)
+
+    def pop_overflow_events(self) -> dict[str, int]:
+        """The events counted since the last call, bits that occurred only; one host sync."""
+        counts = self._ov_events.tolist()
+        self._ov_events.zero_()
+        return {name: int(n) for name, n in zip(self._ov_names, counts) if n}
+
     def overflow_report(self) -> dict[str, int]:
         """Number of worlds with each overflow bit set right now (the bits stay set until the
         world is reset); one host sync: not per step."""
-        types = mjw._src.types.OverflowType
-        flags = [f for f in types if f not in (types.NONE, types.ALL)]
-        bits = torch.tensor([int(f) for f in flags], dtype=self.overflow.dtype,
-                            device=self.overflow.device)
-        counts = ((self.overflow.unsqueeze(-1) & bits) != 0).sum(0).tolist()
-        return {f.name: int(n) for f, n in zip(flags, counts)}
+        counts = ((self.overflow.unsqueeze(-1) & self._ov_bits) != 0).sum(0).tolist()
+        return dict(zip(self._ov_names, (int(n) for n in counts)))
 
     @property
     def nq(self) -> int:

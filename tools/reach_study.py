@@ -25,7 +25,7 @@ is tried: this is what a fixed grip without a wrist decides. Kinematics only (no
 no speed), so a reachable pose is necessary for a hit, not sufficient.
 
 ``--stance-x X... [--stance-y Y...]`` maps the stances instead: the pelvis held at home (position
-and yaw; the legs as above), each target's height and normal placed at every offset (x ahead of
+and yaw; with ``--drop``/``--lean`` its height and pitch still move, as above), each target's height and normal placed at every offset (x ahead of
 the pelvis, y left of it), the reachable fraction per offset. Where the feet must bring the
 pelvis for the arm to hit: ``--targets 60 --seed 3 --limit-ratio 0.9 --pos-tol 0.1 --ori-tol
 0.2 --stance-x -0.5 -0.4 ... 0.4 --stance-y -0.7 -0.5 -0.3 -0.1 0.1 0.3`` (TRAINING.md).
@@ -200,6 +200,8 @@ def stance_map(ik: ReachIK, heights: np.ndarray, normals: np.ndarray, xs: list[f
 
 
 def _stance_main(a: argparse.Namespace, pos: np.ndarray, normal: np.ndarray) -> list[dict]:
+    if len(a.roll) > 1 or len(a.tilt) > 1:
+        raise SystemExit("reach_study: the stance map is of one mount: give one --roll and one --tilt")
     ik = ReachIK(a.roll[0], a.limit_ratio, a.max_yaw, a.tilt[0], a.base_xyaxes, a.drop, a.lean,
                  fix_base=True)
     cells = stance_map(ik, pos[:, 2], normal, a.stance_x, a.stance_y, a.starts, a.iters,

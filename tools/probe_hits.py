@@ -15,6 +15,7 @@ held-out targets (seed 1).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 
 import torch
@@ -40,6 +41,29 @@ def error_along_normal(d: torch.Tensor, n: torch.Tensor, v: torch.Tensor
     along = (d * n).sum(-1)
     across = (d - along.unsqueeze(-1) * n).norm(dim=-1)
     return along, across, (v * n).sum(-1)
+
+
+#: the bins of the stance split (target offset from the pelvis, yaw frame, m)
+SPLIT_X = (-0.2, 0.1, 0.3)
+SPLIT_Y = (-0.45, -0.15, 0.15)
+
+
+def stance_split(t: torch.Tensor, ok: torch.Tensor, ori_err: torch.Tensor,
+                 xs: tuple[float, ...] = SPLIT_X, ys: tuple[float, ...] = SPLIT_Y) -> list[dict]:
+    """Success and mean normal error by where the target is relative to the pelvis at the
+    instant: ``t`` (M, 3) target minus pelvis in the yaw frame, ``ok`` (M,) success, ``ori_err``
+    (M,) rad; bins split at ``xs`` (forward) and ``ys`` (left), open at both ends. One row per
+    non-empty cell: ``x``, ``y`` (the bin's index pair), ``n``, ``success``, ``ori_err``."""
+    ix = torch.bucketize(t[:, 0].contiguous(), torch.tensor(xs, dtype=t.dtype))
+    iy = torch.bucketize(t[:, 1].contiguous(), torch.tensor(ys, dtype=t.dtype))
+    rows = []
+    for i in range(len(xs) + 1):
+        for j in range(len(ys) + 1):
+            m = (ix == i) & (iy == j)
+            if m.any():
+                rows.append({"x": i, "y": j, "n": int(m.sum()), "success": ok[m].float().mean().item(),
+                             "ori_err": ori_err[m].mean().item()})
+    return rows
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -103,6 +127,13 @@ def main(argv: list[str] | None = None) -> dict:
            "error_across_normal_mean_m": across.mean().item(),
            "speed_along_normal_mean_mps": v_n.mean().item(),
            "lag_mean_s": (-along.mean() / v_n.mean().clamp(min=0.1)).item()}
+    from badminton_rl.eval.hits import ORI_TOL, POS_TOL, success_split
+
+    ori = angle_between(nr, nt)
+    split = success_split(err, ori)
+    ok = (err < POS_TOL) & (ori < ORI_TOL)
+    rep.update(split, target_ahead_0p1_share=(t[:, 0] > 0.1).float().mean().item(),
+               stance_split=stance_split(t, ok, ori))
     fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
     print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
     print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "
@@ -121,6 +152,18 @@ def main(argv: list[str] | None = None) -> dict:
           f"across it {rep['error_across_normal_mean_m']:.3f} m; racket speed along the normal "
           f"{rep['speed_along_normal_mean_mps']:.2f} m/s, so on average the racket is "
           f"{1000 * rep['lag_mean_s']:+.0f} ms late (mean error along / mean speed along)")
+    print(f"  success {rep['success_rate']:.2f} (within 0.10 m {rep['position_ok_rate']:.2f}, "
+          f"within 0.2 rad {rep['normal_ok_rate']:.2f}); target more than 0.1 m ahead of the "
+          f"pelvis at {100 * rep['target_ahead_0p1_share']:.0f} % of the instants")
+    edges = lambda e: [f"< {e[0]:+.2f}"] + [f"{a:+.2f}..{b:+.2f}" for a, b in itertools.pairwise(e)] + [f"> {e[-1]:+.2f}"]
+    xl, yl = edges(SPLIT_X), edges(SPLIT_Y)
+    print("  success / normal error (n) by the target's offset from the pelvis, rows x (forward), "
+          "columns y (left): " + " | ".join(yl))
+    for i, lab in enumerate(xl):
+        cells = {r["y"]: r for r in rep["stance_split"] if r["x"] == i}
+        print(f"    x {lab:>12}: " + " | ".join(
+            f"{cells[j]['success']:.2f} / {cells[j]['ori_err']:.2f} ({cells[j]['n']})" if j in cells
+            else "-" for j in range(len(yl))))
     print(json.dumps(rep))
     return rep
 

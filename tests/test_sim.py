@@ -81,6 +81,31 @@ def test_solver_caps_are_not_invalid_but_buffer_overflows_are(sim):
     sim.overflow.zero_()
 
 
+def test_run_qacc_smooth_false_gives_the_same_robot_physics():
+    """``sim.run_qacc_smooth=false`` (an issue-8 candidate: MuJoCo-Warp skips qacc_smooth and the
+    factorisation of M) takes effect, and on our robot under random PD targets the states agree
+    with the default's over 10 control steps (on Warp's CPU device they are bit-identical: Newton
+    starts from the warm start either way)."""
+    import warp as wp
+
+    traj = {}
+    for flag in (True, False):
+        sim = BatchedSim(SimConfig(nworld=2, run_qacc_smooth=flag))
+        sim.reset(torch.ones(2, dtype=torch.bool))
+        smooth = wp.to_torch(sim.d.qacc_smooth)
+        smooth.fill_(float("inf"))
+        g = torch.Generator().manual_seed(0)
+        states = []
+        for _ in range(10):
+            sim.ctrl.copy_(sim.home_ctrl + 0.2 * torch.randn(sim.ctrl.shape, generator=g))
+            sim.step()
+            states.append(torch.cat([sim.qpos, sim.qvel], -1).clone())
+        assert bool(torch.isfinite(smooth).all()) == flag  # computed only by the default
+        traj[flag] = torch.stack(states)
+    torch.testing.assert_close(traj[False], traj[True], rtol=0, atol=1e-6)
+    assert (traj[True][-1] - traj[True][0]).abs().max() > 1e-2  # the robot did move
+
+
 def test_per_world_model_fields():
     sim = BatchedSim(SimConfig(scene=TWO_LINK, nworld=3, nconmax=8, njmax=32,
                                randomize_fields=["geom_friction", "dof_frictionloss"]))

@@ -74,6 +74,9 @@ class SimConfig:
     refresh: bool = True  # recompute kinematics/sensors after the last substep (no 2 ms lag)
     iterations: int | None = None  # solver iterations (None: keep the MJCF's)
     ls_iterations: int | None = None  # line-search iterations (None: keep the MJCF's)
+    # MuJoCo-Warp's run_qacc_smooth (experimental there): False starts Newton from the warm start
+    # and skips qacc_smooth and the factorisation of M in every substep (an issue-8 candidate)
+    run_qacc_smooth: bool = True
     keyframe: str = "home"
     randomize_fields: list[str] = field(default_factory=list)  # per-world model fields
 
@@ -149,6 +152,7 @@ class BatchedSim:
             batch = {name: self.nworld for name in cfg.randomize_fields}
             self.m = mjw.put_model(self.mjm, batch_sizes=batch)
             self.m.opt.warn_overflow = 0  # counted through d.overflow instead of printed
+            self.m.opt.run_qacc_smooth = bool(cfg.run_qacc_smooth)
             self.d = mjw.make_data(self.mjm, nworld=self.nworld, nconmax=cfg.nconmax,
                                    njmax=cfg.njmax)
             self._reset_mask_wp = wp.zeros(self.nworld, dtype=bool)

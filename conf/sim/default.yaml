@@ -8,5 +8,6 @@ cuda_graph: true
 refresh: true
 iterations: null
 ls_iterations: null
+run_qacc_smooth: true  # false: MuJoCo-Warp skips qacc_smooth and M's factorisation (experimental)
 keyframe: home
 randomize_fields: []

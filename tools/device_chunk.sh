@@ -8,7 +8,7 @@
 # working tree, e.g. checkpoints/s2_it4153_h100.pt, or a run folder left in /tmp/runs by an
 # earlier call on the same warm machine). The checkpoint, the tensorboard events and the log are
 # copied to $OUT so they come back even if the machine is given back afterwards (EVAL=1 also
-# exports and evaluates the chunk's policy, see the end). Expects the
+# exports and evaluates the chunk's policy, PROBE=1 runs tools/probe_hits.py on it; see the end). Expects the
 # staged packages of ../shared/device/prepare.sh in /tmp/site.
 set -euo pipefail
 stage=${1:?stage}; minutes=${2:?minutes}; resume=${3:-}
@@ -47,5 +47,14 @@ if [[ ${EVAL:-0} == 1 ]]; then
       >> "${OUT:-/tmp}/eval_${stage}.log" 2>&1 || echo "eval under $st failed (see eval_${stage}.log)"
     grep "^\[eval\] [0-9]* targets" "${OUT:-/tmp}/eval_${stage}.log" | tail -1
   done
+fi
+# PROBE=1: where the racket and the stance are at the instants (tools/probe_hits.py, S2
+# conditions, PROBE_WORLDS worlds): the success per bound, the share of targets ahead of the
+# pelvis and the stance table (S2 run 5's prediction), in the same call
+if [[ ${PROBE:-0} == 1 ]]; then
+  test -f "$run/policy/policy.pt" || "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > /dev/null 2>&1
+  timeout 180 "$py" tools/probe_hits.py --policy "$run/policy/policy.pt" --device "$device" \
+    --worlds "${PROBE_WORLDS:-256}" > "${OUT:-/tmp}/probe_${stage}.txt" 2>&1 || echo "probe failed (see probe_${stage}.txt)"
+  grep -v '^{' "${OUT:-/tmp}/probe_${stage}.txt" | grep -v -i warning | tail -9
 fi
 echo "run folder on this machine: $run"

@@ -83,6 +83,7 @@ def main(argv: list[str] | None = None) -> dict:
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
     from badminton_rl.eval import held_out_overrides
+    from badminton_rl.eval.hits import hit_success, success_split
     from badminton_rl.train import compose_config
 
     cfg = compose_config([f"stage={a.stage}", f"num_envs={a.worlds}", f"device={a.device}",
@@ -111,7 +112,7 @@ def main(argv: list[str] | None = None) -> dict:
     if a.dump:
         torch.save({"target": t, "racket": r, "target_normal": nt, "racket_normal": nr,
                     "racket_vel": v, "pelvis_vel": torch.cat(v_base).cpu()}, a.dump)
-    err = (r - t).norm(dim=-1)
+    err, ori = (r - t).norm(dim=-1), angle_between(nr, nt)
     along, across, v_n = error_along_normal(r - t, nt, v)
     rep = {"instants": len(t),
            "target_minus_pelvis_mean_m": t.mean(0).tolist(), "target_minus_pelvis_std_m": t.std(0).tolist(),
@@ -120,20 +121,15 @@ def main(argv: list[str] | None = None) -> dict:
            "racket_target_correlation_xyz": _axis_corr(t, r),
            "target_normal_mean": nt.mean(0).tolist(), "target_normal_std": nt.std(0).tolist(),
            "racket_normal_mean": nr.mean(0).tolist(), "racket_normal_std": nr.std(0).tolist(),
-           "normal_error_mean_rad": angle_between(nr, nt).mean().item(),
+           "normal_error_mean_rad": ori.mean().item(),
            "normal_error_of_the_means_rad": angle_between(nr.mean(0), nt.mean(0)).item(),
            "racket_target_normal_correlation_xyz": _axis_corr(nt, nr),
            "error_along_normal_mean_m": along.mean().item(), "error_along_normal_std_m": along.std().item(),
            "error_across_normal_mean_m": across.mean().item(),
            "speed_along_normal_mean_mps": v_n.mean().item(),
            "lag_mean_s": (-along.mean() / v_n.mean().clamp(min=0.1)).item()}
-    from badminton_rl.eval.hits import ORI_TOL, POS_TOL, success_split
-
-    ori = angle_between(nr, nt)
-    split = success_split(err, ori)
-    ok = (err < POS_TOL) & (ori < ORI_TOL)
-    rep.update(split, target_ahead_0p1_share=(t[:, 0] > 0.1).float().mean().item(),
-               stance_split=stance_split(t, ok, ori))
+    rep.update(success_split(err, ori), target_ahead_0p1_share=(t[:, 0] > 0.1).float().mean().item(),
+               stance_split=stance_split(t, hit_success(err, ori), ori))
     fmt = lambda v: "(" + ", ".join(f"{x:+.2f}" for x in v) + ")"
     print(f"{rep['instants']} instants; pelvis yaw frame (x forward, y left, z up), m")
     print(f"  target - pelvis: mean {fmt(rep['target_minus_pelvis_mean_m'])}  "

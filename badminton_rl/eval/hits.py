@@ -18,13 +18,18 @@ POS_TOL = 0.10
 ORI_TOL = 0.2
 
 
+def hit_success(pos_err: torch.Tensor, ori_err: torch.Tensor) -> torch.Tensor:
+    """Bool per instant: within both bounds (the paper's success)."""
+    return (pos_err < POS_TOL) & (ori_err < ORI_TOL)
+
+
 def success_split(pos_err: torch.Tensor, ori_err: torch.Tensor) -> dict[str, float]:
     """Which bound a hit misses: the fractions of instants within the position bound, within
     the normal bound, and within both (the success rate)."""
     if pos_err.numel() == 0:
         return {"success_rate": 0.0, "position_ok_rate": 0.0, "normal_ok_rate": 0.0}
     p_ok, o_ok = pos_err < POS_TOL, ori_err < ORI_TOL
-    return {"success_rate": (p_ok & o_ok).float().mean().item(),
+    return {"success_rate": hit_success(pos_err, ori_err).float().mean().item(),
             "position_ok_rate": p_ok.float().mean().item(),
             "normal_ok_rate": o_ok.float().mean().item()}
 

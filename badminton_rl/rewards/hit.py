@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from ..math3d import angle_between, quat_axis
+from ..math3d import angle_between, quat_apply_inverse, quat_axis, quat_from_yaw
 from ..mdp.state import MdpState
 from .registry import reward_term
 
@@ -130,11 +130,9 @@ def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma
     the targets it meets more than 0.1 m ahead (TRAINING.md, "S2, run 4"). The default offset is
     the middle of the stance map's reachable region (target 0.15 m behind the pelvis).
     """
-    d = s.target.pos_w[:, :2] - s.robot.base_pos_w[:, :2]
-    yaw = s.robot.base_yaw.reshape(-1)
-    c, si = torch.cos(yaw), torch.sin(yaw)
-    ex = c * d[:, 0] + si * d[:, 1] - offset[0]
-    ey = -si * d[:, 0] + c * d[:, 1] - offset[1]
+    d = quat_apply_inverse(quat_from_yaw(s.robot.base_yaw.reshape(-1)),
+                           s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
+    ex, ey = d[:, 0] - offset[0], d[:, 1] - offset[1]
     r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
     t = s.target.time_to_hit
     active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)

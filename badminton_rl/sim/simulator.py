@@ -367,7 +367,6 @@ class BatchedSim:
         episode of its world)."""
         new = self.overflow & ~self._ov_seen
         self._ov_events += ((new.unsqueeze(-1) & self._ov_bits) != 0).sum(0)
-        self._ov_seen |= self.overflow
 
     def mark_overflow_seen(self) -> None:
         """After the resets: what is set now (cleared bits of reset worlds) is the baseline."""

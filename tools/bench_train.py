@@ -11,6 +11,11 @@ For each world count:
       learning time per iteration and env steps/s end to end;
 plus peak GPU memory. Ratios: (b) / (a converted), (c) / (b). Prints a table, writes JSON.
 
+``--ppo-variant "" --ppo-variant "agent.algorithm.use_mixed_precision=true" ...`` times (c) once
+per variant (agent overrides only, space-separated in one argument; "" is the baseline) on the same env and
+(a)/(b), so that each extra variant costs its PPO iterations, not another env setup (~95 s on
+the GPU); one table row per variant.
+
 Multi-GPU mode (issue 9): ``--nproc 1 2 4 8 --nworld 4096 --ppo-iters 20`` runs the training
 through torchrun with N processes instead (one GPU and 4096 worlds each; gloo with ``--device
 cpu``) and prints env steps/s of all ranks and the scaling efficiency (tools/bench_multigpu.py).
@@ -101,6 +106,9 @@ def main() -> None:
                     help="multi-GPU mode: end-to-end env steps/s with N = these processes "
                          "(torchrun, one GPU and the first --nworld worlds each, --ppo-iters "
                          "iterations; tools/bench_multigpu.py does the work)")
+    ap.add_argument("--ppo-variant", action="append", dest="ppo_variants",
+                    help="repeatable; (c) once per variant: agent.* overrides, space-separated "
+                         "in one argument; \"\" is the configuration itself (the default)")
     ap.add_argument("--out", default="outputs/bench_train.json")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args()
@@ -120,6 +128,11 @@ def main() -> None:
     from badminton_rl.envs.config import env_config_from_hydra
     from badminton_rl.train import agent_cfg, apply_backend_flags, compose_config
 
+    a.ppo_variants = a.ppo_variants or [""]
+    for v in a.ppo_variants:
+        bad = [o for o in v.split() if not o.lstrip("+~").startswith("agent.")]
+        if bad:
+            raise SystemExit(f"--ppo-variant takes agent.* overrides only (the env is shared): {bad}")
     rows = []
     for n in a.nworld:
         cfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides))
@@ -134,20 +147,24 @@ def main() -> None:
         dec = env.sim.cfg.decimation
         raw = raw_physics(env, a.raw_steps)
         zero = env_zero_policy(env, a.env_steps)
-        row = {"nworld": n, "setup_s": setup, "raw_physics_steps_per_s": raw,
-               "raw_control_steps_per_s": raw / dec, "env_zero_policy_steps_per_s": zero,
-               "env_over_raw": zero / (raw / dec)}
-        if not a.skip_ppo:
-            ppo = ppo_iterations(env, agent_cfg(cfg), a.ppo_iters, a.resume)
-            row.update({f"ppo_{k}": v for k, v in ppo.items()})
-            row["ppo_over_env"] = ppo["env_steps_per_s"] / zero
-            row["ppo_over_raw"] = ppo["env_steps_per_s"] / (raw / dec)
-        if torch.cuda.is_available():
-            row["gpu_mem_peak_gib"] = torch.cuda.max_memory_allocated() / 2**30
-        row["overflow"] = env.sim.overflow_report()
-        rows.append(row)
-        print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
-                          for k, v in row.items()}), flush=True)
+        base = {"nworld": n, "setup_s": setup, "raw_physics_steps_per_s": raw,
+                "raw_control_steps_per_s": raw / dec, "env_zero_policy_steps_per_s": zero,
+                "env_over_raw": zero / (raw / dec)}
+        for variant in ([] if a.skip_ppo else a.ppo_variants) or [""]:
+            row = dict(base, variant=variant)
+            if not a.skip_ppo:
+                vcfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides)
+                                      + variant.split()) if variant else cfg
+                ppo = ppo_iterations(env, agent_cfg(vcfg), a.ppo_iters, a.resume)
+                row.update({f"ppo_{k}": v for k, v in ppo.items()})
+                row["ppo_over_env"] = ppo["env_steps_per_s"] / zero
+                row["ppo_over_raw"] = ppo["env_steps_per_s"] / (raw / dec)
+            if torch.cuda.is_available():
+                row["gpu_mem_peak_gib"] = torch.cuda.max_memory_allocated() / 2**30
+            row["overflow"] = env.sim.overflow_report()
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                              for k, v in row.items()}), flush=True)
         del env
     gpu = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
     print(f"\ndevice: {gpu}, decimation {dec}; (a) raw physics, (a') = (a)/decimation, "
@@ -159,7 +176,8 @@ def main() -> None:
               f"{r['raw_control_steps_per_s']:>12,.0f} {r['env_zero_policy_steps_per_s']:>11,.0f} "
               f"{r['env_over_raw']:>6.2f} {r.get('ppo_env_steps_per_s', float('nan')):>11,.0f} "
               f"{r.get('ppo_over_env', float('nan')):>6.2f} {r.get('ppo_collect_s', 0):>9.2f} "
-              f"{r.get('ppo_learn_s', 0):>8.2f} {r.get('gpu_mem_peak_gib', 0):>5.1f}")
+              f"{r.get('ppo_learn_s', 0):>8.2f} {r.get('gpu_mem_peak_gib', 0):>5.1f}"
+              f"  {r['variant'] or '(as configured)'}")
     for r in rows:
         parts = {k[len("ppo_rollout_"):-3]: v for k, v in r.items()
                  if k.startswith("ppo_rollout_") and k.endswith("_ms")}
@@ -167,7 +185,7 @@ def main() -> None:
             zero_ms = 1000.0 * r["nworld"] / r["env_zero_policy_steps_per_s"]
             print(f"{r['nworld']:>7} rollout ms per env step: "
                   + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
-                  + f" (the env with zero actions, (b): {zero_ms:.2f})")
+                  + f" (the env with zero actions, (b): {zero_ms:.2f})  {r['variant']}")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"device": gpu, "date": time.strftime("%Y-%m-%d"),
                                        "resume": a.resume, "rows": rows}, indent=2))

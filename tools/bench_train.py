@@ -155,7 +155,13 @@ def main() -> None:
             if not a.skip_ppo:
                 vcfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides)
                                       + variant.split()) if variant else cfg
-                ppo = ppo_iterations(env, agent_cfg(vcfg), a.ppo_iters, a.resume)
+                try:
+                    ppo = ppo_iterations(env, agent_cfg(vcfg), a.ppo_iters, a.resume)
+                except Exception as e:  # one failing variant must not lose the others' numbers
+                    if len(a.ppo_variants) == 1:
+                        raise
+                    print(f"variant {variant!r} failed: {type(e).__name__}: {e}", flush=True)
+                    continue
                 row.update({f"ppo_{k}": v for k, v in ppo.items()})
                 row["ppo_over_env"] = ppo["env_steps_per_s"] / zero
                 row["ppo_over_raw"] = ppo["env_steps_per_s"] / (raw / dec)

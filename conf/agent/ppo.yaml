@@ -24,7 +24,10 @@ algorithm:
   class_name: badminton_rl.rl.ppo.SyncFreePPO  # rsl-rl's PPO, update without host syncs
   cuda_graph: true   # on CUDA, the whole update is captured once and replayed (badminton_rl/rl/ppo.py)
   num_learning_epochs: 5
-  num_mini_batches: 4
+  # 2, not legged_gym's 4 (Table III gives no mini-batch count): half the optimizer steps per
+  # update, twice the batch; with bf16 below, (c)/(b) 0.55 -> 0.61 at 4096 worlds on an H100, the
+  # S1 curve within the seed noise on GPU and CPU (BENCHMARKS.md, session 7)
+  num_mini_batches: 2
   clip_param: 0.2
   gamma: 0.99
   lam: 0.95
@@ -36,6 +39,6 @@ algorithm:
   use_clipped_value_loss: true
   schedule: adaptive
   desired_kl: 0.01
-  # rsl-rl's bf16 autocast of the update's forward passes (both PPO classes honour it); off as in
-  # the paper. A throughput candidate for issue 8 (BENCHMARKS.md), not validated for learning.
-  use_mixed_precision: false
+  # rsl-rl's bf16 autocast of the update's forward passes (both PPO classes honour it); on since
+  # session 7 (issue 8, BENCHMARKS.md): the update 0.12 -> 0.07 s with num_mini_batches 2
+  use_mixed_precision: true

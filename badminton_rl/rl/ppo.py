@@ -1,6 +1,6 @@
 """rsl-rl's PPO with an update that never waits for the GPU, captured as one CUDA graph.
 
-rsl-rl 5.5.1's ``PPO.update`` runs ``num_learning_epochs x num_mini_batches`` (5 x 4) optimizer
+rsl-rl 5.5.1's ``PPO.update`` runs ``num_learning_epochs x num_mini_batches`` (5 x 2 with our defaults) optimizer
 steps, each a few hundred small kernel launches from Python, and synchronises with the GPU four
 times per mini-batch: the adaptive learning rate compares the KL on the host, and three
 ``.item()`` read the losses. The update is therefore bound by the host (on this 2-core CPU the
@@ -11,7 +11,7 @@ update of 4 worlds takes as long as the one of 4096 worlds on an H200: ~0.15-0.2
 * the learning rate is a device tensor (``AdamW(fused=True)`` reads it there), adapted from the
   KL with ``torch.where`` exactly as rsl-rl's ``if``/``elif`` does (same thresholds and bounds);
 * the losses are summed on the device and read once at the end, with the learning rate;
-* on CUDA (``cuda_graph=True``) the 20 mini-batch steps (forward, KL, learning rate, losses,
+* on CUDA (``cuda_graph=True``) the mini-batch steps (forward, KL, learning rate, losses,
   backward, gradient clipping, AdamW) are captured once as a CUDA graph and replayed with one
   launch per update; the first update runs eagerly on a side stream and is the graph's warm-up.
 

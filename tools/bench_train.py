@@ -101,7 +101,7 @@ def main() -> None:
     ap.add_argument("--skip-ppo", action="store_true")
     ap.add_argument("--resume", default=None,
                     help="(c) from this checkpoint's weights instead of a fresh policy (the "
-                         "stage must match it, e.g. stage=s2 for checkpoints/s2_it4153_h100.pt)")
+                         "stage must match it, e.g. stage=s2 for checkpoints/s2_it4304_h100.pt)")
     ap.add_argument("--nproc", type=int, nargs="+", default=None,
                     help="multi-GPU mode: end-to-end env steps/s with N = these processes "
                          "(torchrun, one GPU and the first --nworld worlds each, --ppo-iters "

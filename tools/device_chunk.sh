@@ -5,7 +5,7 @@
 #
 # Runs `python -m badminton_rl.train stage=STAGE` with 4096 worlds (NUM_ENVS=... to change) for MINUTES of wall time
 # (max_minutes ends it cleanly with a checkpoint), resuming from RESUME if given (a path in the
-# working tree, e.g. checkpoints/s2_it4153_h100.pt, or a run folder left in /tmp/runs by an
+# working tree, e.g. checkpoints/s2_it4304_h100.pt, or a run folder left in /tmp/runs by an
 # earlier call on the same warm machine). The checkpoint, the tensorboard events and the log are
 # copied to $OUT so they come back even if the machine is given back afterwards (EVAL=1 also
 # exports and evaluates the chunk's policy, PROBE=1 runs tools/probe_hits.py on it; see the end). Expects the

@@ -150,7 +150,7 @@ def main() -> None:
         base = {"nworld": n, "setup_s": setup, "raw_physics_steps_per_s": raw,
                 "raw_control_steps_per_s": raw / dec, "env_zero_policy_steps_per_s": zero,
                 "env_over_raw": zero / (raw / dec)}
-        for variant in ([] if a.skip_ppo else a.ppo_variants) or [""]:
+        for variant in [""] if a.skip_ppo else a.ppo_variants:  # one row without (c)
             row = dict(base, variant=variant)
             if not a.skip_ppo:
                 vcfg = compose_config([f"num_envs={n}", f"device={a.device}"] + list(a.overrides)

@@ -84,6 +84,13 @@ def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
     return torch.where(s.target.hit_now, r, torch.zeros_like(r))
 
 
+def _before_instant(s: MdpState, window_before: float) -> torch.Tensor:
+    """Bool (N,): a target pending and its instant at most ``window_before`` s ahead
+    (``0 < time_to_hit <= window_before``), the pre-hit window of the shaping terms."""
+    t = s.target.time_to_hit
+    return (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
+
+
 @reward_term(kind="reward")
 def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float = 0.25,
                     sigma_r: float = 2.0, lead_speed: float = 0.0) -> torch.Tensor:
@@ -110,8 +117,7 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
         aim = aim - quat_axis(s.target.quat_w, 2) * (lead_speed * t.clamp(min=0.0)).unsqueeze(-1)
     e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w, aim, s.target.quat_w)
     r = precision_kernel(e["pos_err"], e["ori_err"], sigma_p, sigma_r)
-    active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
-    return torch.where(active, r, torch.zeros_like(r))
+    return torch.where(_before_instant(s, window_before), r, torch.zeros_like(r))
 
 
 @reward_term(kind="reward")
@@ -134,9 +140,7 @@ def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma
                            s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
     ex, ey = d[:, 0] - offset[0], d[:, 1] - offset[1]
     r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
-    t = s.target.time_to_hit
-    active = (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
-    return torch.where(active, r, torch.zeros_like(r))
+    return torch.where(_before_instant(s, window_before), r, torch.zeros_like(r))
 
 
 @reward_term(kind="reward")

@@ -57,6 +57,11 @@ def test_a_fallen_world_is_reset_alone(env):
     _, _, dones, extras = env.step(torch.zeros(4, 21))
     assert dones.tolist() == [False, False, True, False]
     assert not extras["time_outs"][2]
+    # S2's cost per fall is paid by the fallen world alone, once, in its last step (the env's
+    # fall test feeds the term)
+    cost = env.rewards.last_terms["termination"]
+    w = env.rewards.scaled_weights["termination"]
+    assert w < 0 and cost.tolist() == pytest.approx([0.0, 0.0, w, 0.0])
     assert env.episode_length_buf[2] == 0
     assert torch.equal(env.episode_length_buf[[0, 1, 3]], steps_before[[0, 1, 3]] + 1)
     assert env.sim.qpos[2, 2] > 0.5  # back on its feet

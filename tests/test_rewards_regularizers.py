@@ -99,3 +99,10 @@ def test_pure_and_shaped(name):
     out = get_term(name)(s)
     assert out.shape == (3,) and torch.isfinite(out).all() and torch.all(out >= 0)
     assert torch.equal(before[0], s.robot.joint_vel) and torch.equal(before[1], s.robot.joint_torque)
+
+
+def test_termination_prices_the_envs_falls():
+    s = MdpState.zeros(3)
+    approx(reg.termination(s), 0.0)  # no fall in a neutral state
+    s.fell = torch.tensor([False, True, False])
+    approx(reg.termination(s), [0.0, 1.0, 0.0])

@@ -1,5 +1,6 @@
 """Every stage config composes with Hydra and lists exactly the terms and weights of Table V
-(plus our one addition, S2's dense ``racket_approach``, which S3 drops with the other shaping)."""
+(plus our additions: S2's dense ``racket_approach`` and ``hit_stance``, which S3 drops with the
+other shaping, and the cost per fall ``termination``, which S3 keeps)."""
 
 import warnings
 from pathlib import Path
@@ -24,10 +25,11 @@ S1 = {
     "dof_acc": -5e-5, "dof_vel": -1e-3, "dof_torque": -1e-4, "momentum_positive": 5,
 }
 S2 = {**S1, "face_the_net": 5, "target_approach": 15, "swing": 4000, "y_align": 5, "hold": 10,
-      "energy": -0.01, "collision": -10, "racket_approach": 100}
+      "energy": -0.01, "collision": -10, "racket_approach": 100, "termination": -10000,
+      "hit_stance": 150}
 S3 = {k: v for k, v in S2.items()
       if k not in ("feet_height", "feet_distance", "sym_contact_forces", "sym_step",
-                   "target_approach", "racket_approach")}
+                   "target_approach", "racket_approach", "hit_stance")}
 S3["dof_torque_limit"] = -0.5
 
 TIGHT = {"sigma_p": 0.1, "sigma_r": 1.0, "sigma_v": 3.0}
@@ -110,7 +112,7 @@ def test_list_terms_prints_the_table(capsys, load_tool):
     tool = load_tool("list_terms")
     assert tool.main(["stage=s3"]) == 0
     out = capsys.readouterr().out
-    assert "stage s3: 21 terms" in out
+    assert "stage s3: 22 terms" in out
     lines = out.splitlines()
     body = lines[next(i for i, line in enumerate(lines) if line.startswith("---")) + 1:]
     rows = {line.split()[0]: line.split() for line in body if line.strip()}

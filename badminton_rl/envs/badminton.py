@@ -101,6 +101,7 @@ class BadmintonEnv(VecEnv):
         self._graph_cls = StepGraphs  # EmulatedGraphs checks graph safety on any device (tests)
         self._eager_steps = 0
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self._no_fall = torch.zeros(n, dtype=torch.bool, device=dev)  # MdpState.fell off the step
         max_flight = int(self.schedule.flight_steps.max().item())
         delay = round(cfg.schedule.start_delay_s[1] / self.dt)
         self.max_episode_length = (delay + cfg.schedule.num_targets * max_flight
@@ -180,13 +181,14 @@ class BadmintonEnv(VecEnv):
         state = self._read_state(feet)
         invalid = self.sim.invalid_worlds()
         self.sim.tally_overflow()  # before the resets clear the bits
+        fell = fallen(state, self.cfg.termination) & ~invalid
+        state.fell = fell  # for the termination cost
         reward = torch.nan_to_num(self._compute_rewards(state), nan=0.0, posinf=0.0, neginf=0.0)
         reward = torch.where(invalid, 0.0, reward)
         self.hitlog.record(state, self.dt)
         self.hitlog.record_terms(self.rewards)
         self.schedule.advance(state.target.hit_now)
 
-        fell = fallen(state, self.cfg.termination) & ~invalid
         time_out = self.schedule.done(self.episode_length_buf) & ~fell & ~invalid
         dones = fell | invalid | time_out
         self.hitlog.end_episodes(dones, fell, invalid, self.rewards)
@@ -252,6 +254,7 @@ class BadmintonEnv(VecEnv):
             racket=v.racket(),
             target=self.schedule.state(self.episode_length_buf),
             episode_time=self.episode_length_buf.float() * self.dt,
+            fell=self._no_fall,
         )
 
     def _spawn_qpos(self) -> torch.Tensor:

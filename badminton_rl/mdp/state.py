@@ -107,6 +107,9 @@ class MdpState:
     racket: RacketState
     target: TargetState
     episode_time: torch.Tensor = field(default=None)  # (N,) s since the episode start
+    # (N,) bool: this step ends the episode in a fall (the env's fall test, set after the physics
+    # and before the rewards; False in the states the observations are read from)
+    fell: torch.Tensor = field(default=None)
 
     @property
     def num_envs(self) -> int:
@@ -139,7 +142,8 @@ class MdpState:
                              torch.zeros(n, dtype=torch.long, device=device),
                              z(n, 3), quat.clone(), z(n),
                              torch.full((n,), NO_PREVIOUS_HIT_S, device=device))
-        return MdpState(info, robot, feet, racket, target, z(n))
+        return MdpState(info, robot, feet, racket, target, z(n),
+                        torch.zeros(n, dtype=torch.bool, device=device))
 
 
 def base_frame_terms(base_quat_w: torch.Tensor, base_lin_vel_w: torch.Tensor

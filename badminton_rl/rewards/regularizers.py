@@ -24,6 +24,7 @@ __all__ = [
     "dof_vel_limit",
     "energy",
     "momentum_positive",
+    "termination",
 ]
 
 
@@ -120,3 +121,14 @@ def collision(s: MdpState, *, threshold: float = 1.0) -> torch.Tensor:
     knees on the floor ...; the env decides the set). legged_gym ``collision`` counts bodies;
     we have one summed force, so the cost is {0, 1}."""
     return (s.robot.collision_force > threshold).float()
+
+
+@reward_term(kind="cost")
+def termination(s: MdpState) -> torch.Tensor:
+    """A fall in this step: ``1[fell]``, the env's own fall test (``env.termination``; invalid
+    physics is not a fall); legged_gym ``termination``. Not in the paper's Table V.
+
+    Why it exists: a fall ends the episode with no bootstrap, which costs only the reward still
+    to come. After the sixth instant that is under a second of recovery, so a policy can buy a
+    better last hit with a fall that costs it nearly nothing (S2 run 5, TRAINING.md)."""
+    return s.fell.float()

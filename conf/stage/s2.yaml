@@ -42,16 +42,22 @@ rewards:
   racket_approach:
     weight: 100.0
     params: {window_before: 0.4, sigma_p: 0.25, sigma_r: 1.0, lead_speed: 2.0}
-  # ours, not the paper's, off by default (weight null) until a GPU run has tried it: the pelvis
-  # placed so that the target sits at `offset` (m, pelvis yaw frame, x forward, y left) in the
-  # last window_before s before each instant; the arm cannot present the face to a target ahead
-  # of the pelvis (TRAINING.md "S2, run 4"). Try: stage.rewards.hit_stance.weight=50.
+  # ours, not the paper's: the pelvis placed so that the target sits at `offset` (m, pelvis yaw
+  # frame, x forward, y left) in the last window_before s before each instant; the arm cannot
+  # present the face to a target ahead of the pelvis (TRAINING.md "S2, run 4"). S2 run 5 trained
+  # it at 50 (no effect in 432 iterations), then 150: targets ahead of the pelvis 42 % -> 24 % of
+  # the instants (TRAINING.md "S2, run 5"). S3 drops it.
   hit_stance:
-    weight: null
+    weight: 150.0
     params: {offset: [-0.15, 0.0], sigma: 0.4, window_before: 0.6}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}
   # r_global
+  # ours, not the paper's: a cost per fall (w * dt per event, -200 at -1e4), the env's own fall
+  # test. Without it falls after the sixth instant cost almost nothing, and run 5 learned them
+  # (TRAINING.md "S2, run 5"). Off (null) in the runs before session 8.
+  # The falls are the env's (env.termination's thresholds); the term has no parameters.
+  termination: {weight: -10000.0}
   energy: {weight: -0.01}
   collision: {weight: -10.0, params: {threshold: 1.0}}

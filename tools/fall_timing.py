@@ -1,0 +1,107 @@
+"""When in an episode a policy falls: after how many of the six instants, and how far from the
+last instant passed and from the episode's end.
+
+    python tools/fall_timing.py --policy policies/target_known/policy.pt --worlds 64 --steps 900
+
+A diagnostic for a falls-per-episode curve that rises while the episode length does not: a
+policy that falls only after its sixth instant (in the second of recovery before the time-out)
+loses almost no reward by it, and the episode is nearly as long as one without a fall. Stage
+s2's conditions by default; held-out targets (seed 1). Prints a table of the falls by instants
+passed, and JSON with every fall's numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import torch
+
+
+def fall_phase(step: torch.Tensor, hit_steps: torch.Tensor, end_step: torch.Tensor
+               ) -> dict[str, torch.Tensor]:
+    """For worlds that fell at episode step ``step`` (M,) with scheduled instants ``hit_steps``
+    (M, K) and time-out step ``end_step`` (M,): ``passed`` (M,) instants at or before the fall,
+    ``since_last`` (M,) steps since the last instant passed (-1 when none had), ``to_end`` (M,)
+    steps the episode still had before its time-out."""
+    passed_mask = hit_steps <= step.unsqueeze(-1)
+    passed = passed_mask.sum(-1)
+    last = torch.where(passed_mask, hit_steps, torch.full_like(hit_steps, -1)).amax(-1)
+    since_last = torch.where(passed > 0, step - last, torch.full_like(step, -1))
+    return {"passed": passed, "since_last": since_last, "to_end": end_step - step}
+
+
+def table(passed: torch.Tensor, k: int) -> list[dict]:
+    """Falls per number of instants passed, 0..k."""
+    n = max(int(passed.numel()), 1)
+    return [{"instants_passed": i, "falls": int((passed == i).sum()),
+             "share": float((passed == i).sum()) / n} for i in range(k + 1)]
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--worlds", type=int, default=64)
+    ap.add_argument("--steps", type=int, default=900)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--stage", default="s2")
+    ap.add_argument("--out", default=None, help="write the JSON here too")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
+    a = ap.parse_args(argv)
+
+    from badminton_rl.envs.badminton import BadmintonEnv
+    from badminton_rl.envs.config import env_config_from_hydra
+    from badminton_rl.eval import held_out_overrides
+    from badminton_rl.train import compose_config
+
+    cfg = compose_config([f"stage={a.stage}", f"num_envs={a.worlds}", f"device={a.device}",
+                          *held_out_overrides(), *a.overrides])
+    env = BadmintonEnv(env_config_from_hydra(cfg))
+    policy = torch.jit.load(a.policy, map_location=env.device).eval()
+    sched = env.schedule
+    obs = env.get_observations()
+    rows: dict[str, list[torch.Tensor]] = {"passed": [], "since_last": [], "to_end": []}
+    episodes = 0
+    with torch.inference_mode():
+        for t in range(a.steps):
+            step = env.episode_length_buf + 1
+            hits, end = sched.hit_step.clone(), sched.end_step.clone()
+            obs, _, dones, _ = env.step(policy(obs["policy"]))
+            episodes += int(dones.sum())
+            fell = env.last_fell
+            if fell.any():
+                ph = fall_phase(step[fell], hits[fell], end[fell])
+                for key, v in ph.items():
+                    rows[key].append(v.cpu())
+            if (t + 1) % 250 == 0:
+                print(f"  [fall_timing] step {t + 1}: {episodes} episodes, "
+                      f"{sum(len(r) for r in rows['passed'])} falls", flush=True)
+    cat = {k: (torch.cat(v) if v else torch.zeros(0, dtype=torch.long)) for k, v in rows.items()}
+    k = int(sched.k_max)
+    dt = env.dt
+    after_last = cat["passed"] == k
+    report = {
+        "policy": a.policy, "stage": a.stage, "worlds": a.worlds, "steps": a.steps,
+        "episodes_ended": episodes, "falls": int(cat["passed"].numel()),
+        "by_instants_passed": table(cat["passed"], k),
+        "after_last_instant_s": (cat["since_last"][after_last].float() * dt).tolist(),
+        "to_end_s": (cat["to_end"].float() * dt).tolist(),
+    }
+    print(f"{report['falls']} falls in {episodes} ended episodes ({a.worlds} worlds x {a.steps} "
+          f"steps, stage {a.stage} conditions)")
+    for r in report["by_instants_passed"]:
+        print(f"  after {r['instants_passed']} instants: {r['falls']:4d}  ({r['share']:.0%})")
+    if after_last.any():
+        s = cat["since_last"][after_last].float() * dt
+        print(f"  falls after the last instant: {s.mean():.2f} s after it on average "
+              f"(min {s.min():.2f}, max {s.max():.2f}); the recovery lasts "
+              f"{sched.recovery_steps * dt:.2f} s")
+    print(json.dumps(report))
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(report, f, indent=1)
+    return report
+
+
+if __name__ == "__main__":
+    main()

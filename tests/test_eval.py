@@ -21,6 +21,7 @@ def test_report_counts_whole_episodes(make_env):
     assert rep["worlds_with_an_ended_episode"] == 3
     assert rep["episodes_ended"] >= 3 and rep["falls"] <= rep["episodes_ended"]
     assert 0.0 <= rep["falls_per_episode"] <= 1.0
+    assert 0 <= rep["falls_after_last_instant"] <= rep["falls"]
     assert rep["env_steps"] % 3 == 0 and rep["env_steps"] <= 400 * 3
     assert 0.0 <= rep["success_rate"] <= 1.0
     if rep["targets"]:

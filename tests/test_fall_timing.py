@@ -1,17 +1,19 @@
-"""tools/fall_timing.py: where in the six-instant schedule a fall happened."""
+"""Where in the six-instant schedule a fall happened (badminton_rl.eval.hits.fall_phase, which the
+eval report and tools/fall_timing.py use)."""
 
 import torch
 
 
-def test_fall_phase_counts_instants_and_distances(load_tool):
-    ft = load_tool("fall_timing")
+def test_fall_phase_counts_instants_and_distances():
+    from badminton_rl.eval.hits import fall_phase
+
     hits = torch.tensor([[10, 20, 30, 40, 50, 60],
                          [10, 20, 30, 40, 50, 60],
                          [15, 25, 35, 45, 55, 65]])
     end = torch.tensor([110, 110, 115])
     # before any instant; on the third instant itself; 30 steps after the last one
     step = torch.tensor([5, 30, 95])
-    ph = ft.fall_phase(step, hits, end)
+    ph = fall_phase(step, hits, end)
     assert ph["passed"].tolist() == [0, 3, 6]
     assert ph["since_last"].tolist() == [-1, 0, 30]
     assert ph["to_end"].tolist() == [105, 80, 20]

@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> dict:
           f"position error {mean('position_error_m'):.3f} m, normal error "
           f"{mean('normal_error_rad'):.3f} rad, swing speed {mean('swing_speed_mps'):.2f} m/s, "
           f"falls per episode {report['falls_per_episode']:.3f} "
-          f"({report['falls']}/{report['episodes_ended']}), energy per hit "
+          f"({report['falls']}/{report['episodes_ended']}, "
+          f"{report['falls_after_last_instant']} after the last instant), energy per hit "
           f"{report['energy_per_hit_J']:.1f} J -> {a.out}", flush=True)
     return report
 

@@ -2,7 +2,8 @@
 
 Success at a scheduled instant: racket-centre position error < 0.10 m and racket-normal error
 < 0.2 rad. The report has the success rate, mean and percentiles of both errors, racket speed at
-impact (norm and along the target normal), falls per episode, and energy (sum |tau * qd| dt) and
+impact (norm and along the target normal), falls per episode (and how many came after the
+episode's last instant), and energy (sum |tau * qd| dt) and
 torque (sum tau^2 dt) per hit, averaged over the whole run.
 """
 
@@ -34,6 +35,19 @@ def success_split(pos_err: torch.Tensor, ori_err: torch.Tensor) -> dict[str, flo
             "normal_ok_rate": o_ok.float().mean().item()}
 
 
+def fall_phase(step: torch.Tensor, hit_steps: torch.Tensor, end_step: torch.Tensor
+               ) -> dict[str, torch.Tensor]:
+    """Where in its schedule an episode fell: for worlds that fell at episode step ``step``
+    (M,) with scheduled instants ``hit_steps`` (M, K) and time-out step ``end_step`` (M,):
+    ``passed`` (M,) instants at or before the fall, ``since_last`` (M,) steps since the last
+    instant passed (-1 when none had), ``to_end`` (M,) steps the episode still had."""
+    passed_mask = hit_steps <= step.unsqueeze(-1)
+    passed = passed_mask.sum(-1)
+    last = torch.where(passed_mask, hit_steps, torch.full_like(hit_steps, -1)).amax(-1)
+    since_last = torch.where(passed > 0, step - last, torch.full_like(step, -1))
+    return {"passed": passed, "since_last": since_last, "to_end": end_step - step}
+
+
 def _stats(x: torch.Tensor) -> dict[str, float]:
     if x.numel() == 0:
         return {}
@@ -55,13 +69,17 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
     pos, ori, speed, speed_n = [], [], [], []
     energy = torch.zeros((), device=dev)
     torque = torch.zeros((), device=dev)
-    episodes = falls = invalid = 0
+    episodes = falls = invalid = falls_after_last = 0
+    sched = env.schedule
     steps, hits = 0, 0
     max_steps = max_steps or 50 * env.max_episode_length
     ended = torch.zeros(env.num_envs, dtype=torch.bool, device=dev)
     t0 = time.perf_counter()
     while (hits < n_targets or not bool(ended.all())) and steps < max_steps:
         actions = policy(obs["policy"].to(dev))
+        # the schedule before the step's resets redraw it, for where a fall happens
+        step_now, hit_steps, end_steps = (env.episode_length_buf + 1, sched.hit_step.clone(),
+                                          sched.end_step.clone())
         obs, _, dones, _ = env.step(actions)
         steps += 1
         last = env.hitlog.last
@@ -77,7 +95,11 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
             hits += int(m.sum())
         episodes += int(dones.sum())
         ended |= dones
-        falls += int(env.last_fell.sum())
+        fell = env.last_fell
+        falls += int(fell.sum())
+        if fell.any():
+            passed = fall_phase(step_now[fell], hit_steps[fell], end_steps[fell])["passed"]
+            falls_after_last += int((passed == sched.k_max).sum())
         invalid += int(env.last_invalid.sum())
         if progress and steps % 250 == 0:
             print(f"  [eval] step {steps}: {hits}/{n_targets} instants, {episodes} episodes, "
@@ -97,6 +119,8 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         "falls": falls,
         "falls_per_episode": falls / max(episodes, 1),
         "episodes_with_fall_fraction": falls / max(episodes, 1),
+        # falls once the episode's last instant has passed (in the recovery before its time-out)
+        "falls_after_last_instant": falls_after_last,
         "invalid_physics_resets": invalid,
         "energy_per_hit_J": energy.item() / max(hits, 1),
         "torque_sq_per_hit": torque.item() / max(hits, 1),

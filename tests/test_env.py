@@ -221,3 +221,23 @@ def test_randomize_episode_phase_spreads_the_first_episodes(make_env):
         env.step(zero)
     with pytest.raises(RuntimeError, match="before the first step"):
         env.randomize_episode_phase()
+
+
+def test_falls_after_the_last_instant_are_counted_apart(make_env):
+    from badminton_rl.envs.hitlog import EP_KEYS
+
+    env = make_env(3, ("stage=s2",))
+    env.step(torch.zeros(3, 21))
+    sched = env.schedule
+    # world 0: its last target active and its instant one step ago; world 1: mid-schedule
+    sched.active[0] = sched.k_max - 1
+    sched.hit_step[0, -1] = env.episode_length_buf[0]
+    sched.active[1] = 0
+    sched.hit_step[1, 0] = env.episode_length_buf[1] + 50
+    before = env.hitlog.ep_sum.clone()
+    env.sim.qpos[0, 2] = 0.2
+    env.sim.qpos[1, 2] = 0.2
+    _, _, dones, _ = env.step(torch.zeros(3, 21))
+    assert dones.tolist() == [True, True, False]
+    added = dict(zip(EP_KEYS, (env.hitlog.ep_sum - before).tolist()))
+    assert added["falls"] == 2 and added["falls_after_last"] == 1

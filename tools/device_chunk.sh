@@ -24,7 +24,7 @@ args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iteration
 [[ -n $resume ]] && args+=(resume="$resume")
 "$py" -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.log" 2>&1 || {
   tail -40 "${OUT:-/tmp}/train_${stage}.log"; exit 1; }
-grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|invalid_per|Hit/success|Episode_Reward/hit_stance|Sim/overflow_events|done:" \
+grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|falls_after_last|invalid_per|Hit/success|Episode_Reward/hit_stance|Sim/overflow_events|done:" \
   "${OUT:-/tmp}/train_${stage}.log" | tail -16
 # the hit metrics' trajectory, one line per 25 iterations: iteration, pos_err, ori_err, speed,
 # success, sigma_p

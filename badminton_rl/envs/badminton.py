@@ -191,7 +191,9 @@ class BadmintonEnv(VecEnv):
 
         time_out = self.schedule.done(self.episode_length_buf) & ~fell & ~invalid
         dones = fell | invalid | time_out
-        self.hitlog.end_episodes(dones, fell, invalid, self.rewards)
+        # after the last instant the last target stays active with its instant in the past
+        late = fell & (state.target.targets_left == 1) & (state.target.time_to_hit < 0)
+        self.hitlog.end_episodes(dones, fell, invalid, self.rewards, fell_after_last=late)
         self.step_state, self.last_fell, self.last_invalid = state, fell, invalid
         self._out.update(reward=reward, dones=dones, time_out=time_out)
         self._reset_begin(dones)

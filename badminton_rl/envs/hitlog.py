@@ -14,7 +14,7 @@ from badminton_rl.mdp.state import MdpState
 from badminton_rl.rewards.hit import racket_errors
 
 HIT_KEYS = ("pos_err", "ori_err", "speed", "speed_normal", "success")
-EP_KEYS = ("episodes", "falls", "invalid", "energy", "torque_sq", "hits")
+EP_KEYS = ("episodes", "falls", "invalid", "energy", "torque_sq", "hits", "falls_after_last")
 
 
 def hit_errors(s: MdpState) -> dict[str, torch.Tensor]:
@@ -64,11 +64,14 @@ class HitLog:
         """Count one env step (outside any CUDA graph: a replay runs no Python)."""
         self.steps += 1
 
-    def end_episodes(self, dones, fell, invalid, rewards) -> None:
+    def end_episodes(self, dones, fell, invalid, rewards, fell_after_last=None) -> None:
+        """Count the episodes that end now (``dones``), their falls, invalid resets and, where
+        given, falls after the episode's last instant (``fell_after_last``)."""
         d = dones.float()
+        late = fell_after_last if fell_after_last is not None else torch.zeros_like(fell)
         self.ep_sum += torch.stack([d.sum(), (fell.float()).sum(), invalid.float().sum(),
                                     (self.energy * d).sum(), (self.torque_sq * d).sum(),
-                                    (self.hits * d).sum()])
+                                    (self.hits * d).sum(), late.float().sum()])
         sums = rewards.episode_sums  # (N, T) weighted, dt-scaled
         self.reward_sum += torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
         for buf in (self.energy, self.torque_sq, self.hits):
@@ -89,6 +92,7 @@ class HitLog:
         if ep["episodes"] > 0:
             n = ep["episodes"]
             log["Episode/falls_per_episode"] = ep["falls"] / n
+            log["Episode/falls_after_last_instant_per_episode"] = ep["falls_after_last"] / n
             log["Episode/invalid_per_episode"] = ep["invalid"] / n
             log["Episode/count"] = n
             if ep["hits"] > 0:

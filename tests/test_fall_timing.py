@@ -1,12 +1,10 @@
-"""Where in the six-instant schedule a fall happened (badminton_rl.eval.hits.fall_phase, which the
-eval report and tools/fall_timing.py use)."""
+"""tools/fall_timing.py: where in the six-instant schedule a fall happened."""
 
 import torch
 
 
-def test_fall_phase_counts_instants_and_distances():
-    from badminton_rl.eval.hits import fall_phase
-
+def test_fall_phase_counts_instants_and_distances(load_tool):
+    fall_phase = load_tool("fall_timing").fall_phase
     hits = torch.tensor([[10, 20, 30, 40, 50, 60],
                          [10, 20, 30, 40, 50, 60],
                          [15, 25, 35, 45, 55, 65]])

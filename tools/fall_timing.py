@@ -17,7 +17,18 @@ import json
 
 import torch
 
-from badminton_rl.eval.hits import fall_phase
+
+def fall_phase(step: torch.Tensor, hit_steps: torch.Tensor, end_step: torch.Tensor
+               ) -> dict[str, torch.Tensor]:
+    """Where in its schedule an episode fell: for worlds that fell at episode step ``step``
+    (M,) with scheduled instants ``hit_steps`` (M, K) and time-out step ``end_step`` (M,):
+    ``passed`` (M,) instants at or before the fall, ``since_last`` (M,) steps since the last
+    instant passed (-1 when none had), ``to_end`` (M,) steps the episode still had."""
+    passed_mask = hit_steps <= step.unsqueeze(-1)
+    passed = passed_mask.sum(-1)
+    last = torch.where(passed_mask, hit_steps, torch.full_like(hit_steps, -1)).amax(-1)
+    since_last = torch.where(passed > 0, step - last, torch.full_like(step, -1))
+    return {"passed": passed, "since_last": since_last, "to_end": end_step - step}
 
 
 def table(passed: torch.Tensor, k: int) -> list[dict]:

@@ -195,6 +195,7 @@ class BadmintonEnv(VecEnv):
         late = fell & (state.target.targets_left == 1) & (state.target.time_to_hit < 0)
         self.hitlog.end_episodes(dones, fell, invalid, self.rewards, fell_after_last=late)
         self.step_state, self.last_fell, self.last_invalid = state, fell, invalid
+        self.last_fell_after_last = late  # (the eval counts these too)
         self._out.update(reward=reward, dones=dones, time_out=time_out)
         self._reset_begin(dones)
 

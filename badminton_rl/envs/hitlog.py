@@ -64,14 +64,13 @@ class HitLog:
         """Count one env step (outside any CUDA graph: a replay runs no Python)."""
         self.steps += 1
 
-    def end_episodes(self, dones, fell, invalid, rewards, fell_after_last=None) -> None:
-        """Count the episodes that end now (``dones``), their falls, invalid resets and, where
-        given, falls after the episode's last instant (``fell_after_last``)."""
+    def end_episodes(self, dones, fell, invalid, rewards, fell_after_last) -> None:
+        """Count the episodes that end now (``dones``), their falls, invalid resets and falls
+        after the episode's last instant (``fell_after_last``)."""
         d = dones.float()
-        late = fell_after_last if fell_after_last is not None else torch.zeros_like(fell)
         self.ep_sum += torch.stack([d.sum(), (fell.float()).sum(), invalid.float().sum(),
                                     (self.energy * d).sum(), (self.torque_sq * d).sum(),
-                                    (self.hits * d).sum(), late.float().sum()])
+                                    (self.hits * d).sum(), fell_after_last.float().sum()])
         sums = rewards.episode_sums  # (N, T) weighted, dt-scaled
         self.reward_sum += torch.where(dones.unsqueeze(-1), sums, 0.0).nan_to_num(0.0).sum(0)
         for buf in (self.energy, self.torque_sq, self.hits):

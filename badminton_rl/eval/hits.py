@@ -35,19 +35,6 @@ def success_split(pos_err: torch.Tensor, ori_err: torch.Tensor) -> dict[str, flo
             "normal_ok_rate": o_ok.float().mean().item()}
 
 
-def fall_phase(step: torch.Tensor, hit_steps: torch.Tensor, end_step: torch.Tensor
-               ) -> dict[str, torch.Tensor]:
-    """Where in its schedule an episode fell: for worlds that fell at episode step ``step``
-    (M,) with scheduled instants ``hit_steps`` (M, K) and time-out step ``end_step`` (M,):
-    ``passed`` (M,) instants at or before the fall, ``since_last`` (M,) steps since the last
-    instant passed (-1 when none had), ``to_end`` (M,) steps the episode still had."""
-    passed_mask = hit_steps <= step.unsqueeze(-1)
-    passed = passed_mask.sum(-1)
-    last = torch.where(passed_mask, hit_steps, torch.full_like(hit_steps, -1)).amax(-1)
-    since_last = torch.where(passed > 0, step - last, torch.full_like(step, -1))
-    return {"passed": passed, "since_last": since_last, "to_end": end_step - step}
-
-
 def _stats(x: torch.Tensor) -> dict[str, float]:
     if x.numel() == 0:
         return {}
@@ -70,16 +57,12 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
     energy = torch.zeros((), device=dev)
     torque = torch.zeros((), device=dev)
     episodes = falls = invalid = falls_after_last = 0
-    sched = env.schedule
     steps, hits = 0, 0
     max_steps = max_steps or 50 * env.max_episode_length
     ended = torch.zeros(env.num_envs, dtype=torch.bool, device=dev)
     t0 = time.perf_counter()
     while (hits < n_targets or not bool(ended.all())) and steps < max_steps:
         actions = policy(obs["policy"].to(dev))
-        # the schedule before the step's resets redraw it, for where a fall happens
-        step_now, hit_steps, end_steps = (env.episode_length_buf + 1, sched.hit_step.clone(),
-                                          sched.end_step.clone())
         obs, _, dones, _ = env.step(actions)
         steps += 1
         last = env.hitlog.last
@@ -95,11 +78,8 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
             hits += int(m.sum())
         episodes += int(dones.sum())
         ended |= dones
-        fell = env.last_fell
-        falls += int(fell.sum())
-        if fell.any():
-            passed = fall_phase(step_now[fell], hit_steps[fell], end_steps[fell])["passed"]
-            falls_after_last += int((passed == sched.k_max).sum())
+        falls += int(env.last_fell.sum())
+        falls_after_last += int(env.last_fell_after_last.sum())
         invalid += int(env.last_invalid.sum())
         if progress and steps % 250 == 0:
             print(f"  [eval] step {steps}: {hits}/{n_targets} instants, {episodes} episodes, "

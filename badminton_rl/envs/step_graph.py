@@ -22,6 +22,8 @@ from collections.abc import Callable, Sequence
 import torch
 from torch.utils._pytree import tree_leaves
 
+from badminton_rl.capture import no_gc_during_capture
+
 Segment = tuple[str, Callable[[], None]]  # ("torch" | "warp", function)
 
 
@@ -39,16 +41,17 @@ class StepGraphs:
         """Capture the torch segments in order (nothing runs: run :meth:`replay` next)."""
         pool = torch.cuda.graph_pool_handle()
         seq = []
-        for kind, fn in self.plan:
-            if kind == "warp":
-                seq.append(fn)
-                continue
-            g = torch.cuda.CUDAGraph()
-            with torch.cuda.graph(g, pool=pool, stream=self.stream,
-                                  capture_error_mode="thread_local"):
-                fn()
-            self.graphs.append(g)
-            seq.append(g.replay)
+        with no_gc_during_capture():
+            for kind, fn in self.plan:
+                if kind == "warp":
+                    seq.append(fn)
+                    continue
+                g = torch.cuda.CUDAGraph()
+                with torch.cuda.graph(g, pool=pool, stream=self.stream,
+                                      capture_error_mode="thread_local"):
+                    fn()
+                self.graphs.append(g)
+                seq.append(g.replay)
         self._replay = seq
 
     def capture_and_run(self) -> None:

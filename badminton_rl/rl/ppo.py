@@ -30,6 +30,8 @@ from rsl_rl.algorithms import PPO
 from tensordict import TensorDict
 from torch import nn
 
+from badminton_rl.capture import no_gc_during_capture
+
 __all__ = ["SyncFreePPO"]
 
 _LOSSES = ("value", "surrogate", "entropy")
@@ -115,7 +117,7 @@ class SyncFreePPO(PPO):
         self.optimizer.zero_grad(set_to_none=True)
         torch.cuda.synchronize()
         graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(graph):
+        with no_gc_during_capture(), torch.cuda.graph(graph):
             self._run_epochs()
         self._graph = graph
 

@@ -34,6 +34,7 @@ import mujoco_warp as mjw
 import torch
 import warp as wp
 
+from badminton_rl.capture import no_gc_during_capture
 from badminton_rl.cfgutil import ConfigError
 
 # Warp prints a banner and one line per compiled module; BADMINTON_RL_WARP_VERBOSE=1 keeps them.
@@ -261,15 +262,16 @@ class BatchedSim:
             mjw.step(self.m, self.d)
             mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
             if self.is_cuda and self.cfg.cuda_graph:
-                with wp.ScopedCapture(device=self.wp_device) as cap:
-                    self._physics()
-                self._graph = cap.graph
-                with wp.ScopedCapture(device=self.wp_device) as cap:
-                    mjw.forward(self.m, self.d)
-                self._fwd_graph = cap.graph
-                with wp.ScopedCapture(device=self.wp_device) as cap:
-                    mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
-                self._reset_graph = cap.graph
+                with no_gc_during_capture():
+                    with wp.ScopedCapture(device=self.wp_device) as cap:
+                        self._physics()
+                    self._graph = cap.graph
+                    with wp.ScopedCapture(device=self.wp_device) as cap:
+                        mjw.forward(self.m, self.d)
+                    self._fwd_graph = cap.graph
+                    with wp.ScopedCapture(device=self.wp_device) as cap:
+                        mjw.reset_data(self.m, self.d, reset=self._reset_mask_wp)
+                    self._reset_graph = cap.graph
         self.reset(torch.ones(self.nworld, dtype=torch.bool, device=self.torch_device))
 
     def step(self) -> None:
@@ -290,7 +292,7 @@ class BatchedSim:
         with wp.ScopedDevice(self.wp_device):
             graph = None
             if self.is_cuda:
-                with wp.ScopedCapture(device=self.wp_device) as cap:
+                with no_gc_during_capture(), wp.ScopedCapture(device=self.wp_device) as cap:
                     mjw.step(self.m, self.d)
                 graph = cap.graph
             run = (lambda: wp.capture_launch(graph)) if graph else (

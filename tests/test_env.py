@@ -241,3 +241,28 @@ def test_falls_after_the_last_instant_are_counted_apart(make_env):
     assert dones.tolist() == [True, True, False]
     added = dict(zip(EP_KEYS, (env.hitlog.ep_sum - before).tolist()))
     assert added["falls"] == 2 and added["falls_after_last"] == 1
+
+
+def test_actor_time_to_hit_is_held_after_the_last_instant(make_env):
+    """After the last instant the actor's time_to_hit stops at ``obs.time_to_hit_floor`` (no
+    countdown to the time-out), the critic's keeps running; before it both are the same."""
+    from badminton_rl.mdp.observations import actor_layout, critic_layout
+
+    def offset(layout):
+        names = [n for n, _ in layout]
+        return sum(d for _, d in layout[: names.index("time_to_hit")])
+
+    for floor, want in (("-0.5", -0.5), ("null", -0.9)):
+        env = make_env(2, ("stage=s2", f"obs.time_to_hit_floor={floor}"))
+        sched = env.schedule
+        env.step(torch.zeros(2, 21))
+        step = env.episode_length_buf
+        # world 0: its last instant was 0.9 s ago; world 1: its next instant in 0.5 s
+        sched.active[0] = sched.k_max - 1
+        sched.hit_step[0, -1] = step[0] - 44  # the step below is one more: 45 steps = 0.9 s
+        sched.end_step[0] = step[0] + 100
+        sched.hit_step[1, sched.active[1]] = step[1] + 26
+        obs, *_ = env.step(torch.zeros(2, 21))
+        ia, ic = offset(actor_layout(env.cfg.obs)), offset(critic_layout())
+        torch.testing.assert_close(obs["policy"][:, ia], torch.tensor([want, 0.5]))
+        torch.testing.assert_close(obs["critic"][:, ic], torch.tensor([-0.9, 0.5]))

@@ -55,3 +55,20 @@ def test_success_split_names_the_bound_a_hit_misses():
                                      "normal_ok_rate": 0.5}
     assert success_split(torch.tensor([0.10]), torch.tensor([0.0]))["success_rate"] == 0.0
     assert success_split(torch.zeros(0), torch.zeros(0))["success_rate"] == 0.0
+
+
+def test_eval_holds_a_fixed_recovery_that_the_user_can_override():
+    import argparse
+
+    from badminton_rl.eval.__main__ import eval_overrides
+    from badminton_rl.train import compose_config
+
+    a = argparse.Namespace(stage="s2", device="cpu", dataset_seed=1, dataset_raw=1000,
+                           recovery_s=2.0, overrides=[])
+    cfg = compose_config(eval_overrides(a, 4, "target_known"))
+    assert cfg.env.schedule.recovery_s == 2.0 and cfg.obs.variant == "target_known"
+    a.overrides = ["env.schedule.recovery_s=1.0"]
+    assert compose_config(eval_overrides(a, 4, None)).env.schedule.recovery_s == 1.0
+    a.recovery_s = -1.0
+    with pytest.raises(SystemExit, match="recovery-s"):
+        eval_overrides(a, 4, None)

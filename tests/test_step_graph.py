@@ -140,7 +140,8 @@ def _emulated(env):
     return env
 
 
-@pytest.mark.parametrize("extra,phase", [((), False), (("env.termination.min_base_height=5.0",), False),
+@pytest.mark.parametrize("extra,phase", [((), False), (("env.termination.min_base_height=5.0",
+                                          "env.schedule.recovery_s=[1.0,2.0]"), False),
                                          ((), True)],
                          ids=["random-actions", "reset-every-step", "random-episode-phase"])
 def test_env_step_is_graph_safe_on_cpu(make_env, extra, phase):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from badminton_rl.mdp.targets import ScheduleConfig, TargetSchedule
@@ -110,3 +111,42 @@ def test_skip_ahead_starts_at_a_later_target_with_the_same_spacing(small_dataset
         hits += st.hit_now.long()
         sch.advance(st.hit_now)
     assert torch.equal(hits, K - first)
+
+
+def test_recovery_drawn_per_episode_from_a_range(small_dataset_path):
+    n, dt = 512, 0.02
+    sch = TargetSchedule(TargetDataset.load(small_dataset_path), n, dt,
+                         ScheduleConfig(num_targets=6, recovery_s=(1.0, 2.0)), "cpu")
+    sch.resample(torch.ones(n, dtype=torch.bool), torch.Generator().manual_seed(3))
+    rec = sch.end_step - sch.hit_step[:, -1]
+    assert rec.min() >= 50 and rec.max() <= 100  # on the control grid, both ends included
+    assert len(rec.unique()) > 30  # drawn per world, not one value for all
+    assert sch.recovery_steps == 100  # the bound the env's episode length is sized by
+    # a resample of some worlds redraws only theirs
+    keep = sch.end_step.clone()
+    mask = torch.zeros(n, dtype=torch.bool)
+    mask[:10] = True
+    sch.resample(mask, torch.Generator().manual_seed(4))
+    assert torch.equal(sch.end_step[10:], keep[10:])
+
+
+def test_fixed_recovery_draws_nothing(small_dataset_path):
+    # a fixed recovery consumes no random numbers: the schedule is what it was before ranges
+    ds = TargetDataset.load(small_dataset_path)
+    a = TargetSchedule(ds, 16, 0.02, ScheduleConfig(recovery_s=1.0), "cpu")
+    a.resample(torch.ones(16, dtype=torch.bool), torch.Generator().manual_seed(5))
+    b = TargetSchedule(ds, 16, 0.02, ScheduleConfig(recovery_s=(1.0, 1.0)), "cpu")
+    b.resample(torch.ones(16, dtype=torch.bool), torch.Generator().manual_seed(5))
+    assert torch.equal(a.idx, b.idx) and torch.equal(a.end_step, b.end_step)
+    g = torch.Generator().manual_seed(5)
+    torch.randint(0, len(ds), (16, 6), generator=g)
+    torch.rand(16, generator=g)
+    g2 = torch.Generator().manual_seed(5)
+    a.resample(torch.ones(16, dtype=torch.bool), g2)
+    assert torch.equal(g.get_state(), g2.get_state())
+
+
+def test_bad_recovery_is_a_clear_error():
+    for bad in ((2.0, 1.0), (-0.1, 1.0), "long", (1.0,)):
+        with pytest.raises(ValueError, match="recovery_s"):
+            ScheduleConfig(recovery_s=bad).validate()

@@ -93,9 +93,12 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"  after {r['instants_passed']} instants: {r['falls']:4d}  ({r['share']:.0%})")
     if after_last.any():
         s = cat["since_last"][after_last].float() * dt
+        e = cat["to_end"][after_last].float() * dt
+        lo, hi = (x * dt for x in sched.recovery_steps_range)
+        span = f"{lo:.2f} s" if lo == hi else f"{lo:.2f}-{hi:.2f} s (drawn per episode)"
         print(f"  falls after the last instant: {s.mean():.2f} s after it on average "
-              f"(min {s.min():.2f}, max {s.max():.2f}); the recovery lasts "
-              f"{sched.recovery_steps * dt:.2f} s")
+              f"(min {s.min():.2f}, max {s.max():.2f}), {e.mean():.2f} s before the time-out "
+              f"(min {e.min():.2f}); the recovery lasts {span}")
     print(json.dumps(report))
     if a.out:
         with open(a.out, "w") as f:

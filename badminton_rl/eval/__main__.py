@@ -7,6 +7,11 @@ Defaults: stage s3's conditions (domain randomisation and observation noise on),
 dataset made with another seed than training (``--dataset-seed 1``, cached in data/).
 Extra arguments are Hydra overrides of ``conf/train.yaml`` (e.g. ``stage=s2`` or
 ``env.domain_rand.push=false``).
+
+Each episode ends ``--recovery-s`` (default 2.0) after its last instant, a fixed time (training
+draws it from ``env.schedule.recovery_s``, 1-2 s): the falls counted include a robot that does
+not stay up for the whole of that time, and a fixed time draws no random numbers, so the
+targets are the same for every value.
 """
 
 from __future__ import annotations
@@ -35,6 +40,18 @@ def robot_mismatch(meta: dict) -> str | None:
             "training robot's")
 
 
+def eval_overrides(a: argparse.Namespace, n_envs: int, obs_variant: str | None) -> list[str]:
+    """The Hydra overrides of an eval: its conditions first, the user's own last (they win)."""
+    if a.recovery_s < 0:
+        raise SystemExit(f"--recovery-s must be >= 0, got {a.recovery_s}")
+    out = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
+           *held_out_overrides(a.dataset_seed, a.dataset_raw),
+           f"env.schedule.recovery_s={a.recovery_s}"]
+    if obs_variant:
+        out.append(f"obs={obs_variant}")
+    return out + list(a.overrides)
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="policies/target_known/policy.pt")
@@ -44,6 +61,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--dataset-seed", type=int, default=1)
     ap.add_argument("--dataset-raw", type=int, default=2_000_000)
     ap.add_argument("--stage", default="s3")
+    ap.add_argument("--recovery-s", type=float, default=2.0,
+                    help="s each episode goes on after its last instant (fixed)")
     ap.add_argument("--out", default="outputs/eval.json")
     ap.add_argument("overrides", nargs="*")
     a = ap.parse_args(argv)
@@ -59,11 +78,7 @@ def main(argv: list[str] | None = None) -> dict:
     if mismatch:
         print(f"[eval] warning: {mismatch}", flush=True)
     n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
-    overrides = [f"stage={a.stage}", f"num_envs={n_envs}", f"device={a.device}",
-                 *held_out_overrides(a.dataset_seed, a.dataset_raw)]
-    if meta.get("obs_variant"):
-        overrides.append(f"obs={meta['obs_variant']}")
-    cfg = compose_config(overrides + list(a.overrides))
+    cfg = compose_config(eval_overrides(a, n_envs, meta.get("obs_variant")))
     env = BadmintonEnv(env_config_from_hydra(cfg))
     want = (meta.get("obs_sizes") or {}).get("policy")
     have = int(env.get_observations()["policy"].shape[-1])
@@ -75,6 +90,7 @@ def main(argv: list[str] | None = None) -> dict:
     report = evaluate(env, policy, a.targets)
     report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
                    "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
+                   "recovery_s": env.cfg.schedule.recovery_s,
                    "robot_sha256": robot_files_sha256(), "robot_mismatch": mismatch,
                    "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ prev_actions                21   the raw action applied in the last step
 racket_pos_err_w             3   target position - racket centre, world frame
 racket_quat_w                4   racket orientation (w, x, y, z), sign fixed to w >= 0
 target_quat_w                4   target racket orientation, w >= 0
-time_to_hit                  1   s until the active target's instant
+time_to_hit                  1   s until the active target's instant (held at ``obs.time_to_hit_floor``)
 ==========================  ===  ===========================================================
 
 ``prediction_free`` drops ``target_xy_err_w``, ``racket_pos_err_w``, ``target_quat_w`` and
@@ -110,6 +110,10 @@ class ObsConfig:
     shuttle_frames: int = 6
     clip: float = 100.0
     noise: ObsNoise = field(default_factory=ObsNoise)
+    # the actor's time_to_hit is held at this floor (s) once it is that far past the episode's
+    # last instant (only there does it run negative), so the policy cannot count down to the
+    # time-out and time a fall to land after it; None: not held (the critic always sees it all)
+    time_to_hit_floor: float | None = -0.5
 
     def validate(self, where: str = "obs") -> None:
         if self.variant not in VARIANTS:
@@ -119,6 +123,9 @@ class ObsConfig:
             raise ValueError(f"{where}: history lengths must be >= 0 and long_stride >= 1")
         if self.shuttle_frames < 1:
             raise ValueError(f"{where}.shuttle_frames must be >= 1")
+        if self.time_to_hit_floor is not None and not self.time_to_hit_floor <= 0.0:
+            raise ValueError(f"{where}.time_to_hit_floor must be <= 0 (s) or null, "
+                             f"got {self.time_to_hit_floor}")
 
     @property
     def actor_terms(self) -> list[str]:
@@ -199,6 +206,10 @@ class ObservationBuilder:
               ) -> torch.Tensor:
         """Actor vector from (possibly noisy) current terms and the history (already pushed)."""
         parts = [terms[t] for t in self.cfg.actor_terms]
+        floor = self.cfg.time_to_hit_floor
+        if floor is not None and "time_to_hit" in self.cfg.actor_terms:
+            i = self.cfg.actor_terms.index("time_to_hit")
+            parts[i] = parts[i].clamp_min(floor)
         if self.cfg.variant == "prediction_free":
             if shuttle_hist is None:
                 raise ValueError("prediction_free observations need the shuttle history")

@@ -4,7 +4,8 @@ Each episode draws ``num_targets`` flights. Flight ``k`` is launched when the in
 ``k - 1`` passes (flight 0 after a start delay), and its scheduled hit instant follows after the
 flight's own time to interception (0.8-1.4 s for most flights), so between two hits the robot
 has exactly that lead time to recover and reposition. The episode ends ``recovery_s`` after the
-last instant.
+last instant: a fixed time, or one drawn per episode from a range, so that a policy cannot know
+when the time-out comes and lunge into a fall that would complete only after it.
 
 Times are kept as integer control steps. A flight's time to interception is rounded to the
 control grid (20 ms), so the scheduled instant is exactly one control step and the hit is
@@ -27,12 +28,28 @@ FLIGHT_FIELDS = ("flight_pos", "flight_len")
 @dataclass
 class ScheduleConfig:
     num_targets: int = 6
-    recovery_s: float = 1.0  # s after the last instant before the episode times out
+    # s after the last instant before the episode times out: a number, or [low, high] for one
+    # drawn uniformly per episode (on the control grid)
+    recovery_s: float | tuple[float, float] = (1.0, 2.0)
     start_delay_s: tuple[float, float] = (0.0, 0.5)  # s before the first launch, uniform
+
+    def recovery_range(self) -> tuple[float, float]:
+        r = self.recovery_s
+        if isinstance(r, (int, float)):
+            return float(r), float(r)
+        lo, hi = r
+        return float(lo), float(hi)
 
     def validate(self, where: str = "env.schedule") -> None:
         if self.num_targets < 1:
             raise ValueError(f"{where}.num_targets must be >= 1, got {self.num_targets}")
+        try:
+            lo, hi = self.recovery_range()
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}.recovery_s must be a number or [low, high], "
+                             f"got {self.recovery_s!r}") from None
+        if lo < 0 or hi < lo:
+            raise ValueError(f"{where}.recovery_s must be 0 <= low <= high, got {lo, hi}")
         lo, hi = self.start_delay_s
         if lo < 0 or hi < lo:
             raise ValueError(f"{where}.start_delay_s must be 0 <= low <= high, got {lo, hi}")
@@ -59,7 +76,9 @@ class TargetSchedule:
         self.launch_step = torch.zeros(num_envs, K, dtype=torch.long, device=device)
         self.active = torch.zeros(num_envs, dtype=torch.long, device=device)
         self.end_step = torch.zeros(num_envs, dtype=torch.long, device=device)
-        self.recovery_steps = round(cfg.recovery_s / dt)
+        lo, hi = cfg.recovery_range()
+        self.recovery_steps_range = (round(lo / dt), round(hi / dt))
+        self.recovery_steps = self.recovery_steps_range[1]  # the longest (episode length bound)
         self._arange = torch.arange(num_envs, device=device)
 
     # ------------------------------------------------------------------ sampling
@@ -73,19 +92,25 @@ class TargetSchedule:
         delay = torch.round(delay / self.dt).long()
         hit = delay.unsqueeze(-1) + torch.cumsum(steps, dim=-1)
         launch = hit - steps
+        r_lo, r_hi = self.recovery_steps_range
+        if r_lo == r_hi:  # no draw: a fixed recovery leaves the random stream as it was
+            recovery = r_lo
+        else:
+            recovery = torch.randint(r_lo, r_hi + 1, (n,), device=self.device,
+                                     generator=generator)
         m = mask.unsqueeze(-1)
         self.idx.copy_(torch.where(m, idx, self.idx))
         self.hit_step.copy_(torch.where(m, hit, self.hit_step))
         self.launch_step.copy_(torch.where(m, launch, self.launch_step))
         self.active.masked_fill_(mask, 0)
-        self.end_step.copy_(torch.where(mask, hit[:, -1] + self.recovery_steps, self.end_step))
+        self.end_step.copy_(torch.where(mask, hit[:, -1] + recovery, self.end_step))
 
     def skip_ahead(self, first: torch.Tensor) -> None:
         """Start each world's current episode at its target ``first`` (N,) in ``[0, K)``.
 
         The flights before it are dropped and the world's clock is shifted so that flight
         ``first`` launches at step 0, as if the previous instant had just passed there; the
-        rest of the schedule keeps its spacing and the episode ends ``recovery_s`` after the
+        rest of the schedule keeps its spacing and the episode ends its drawn recovery after the
         last instant as usual. ``first == 0`` leaves a world unchanged. Call it only while the
         worlds are at episode step 0 (right after :meth:`resample`).
         """

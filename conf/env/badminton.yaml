@@ -7,7 +7,7 @@ cuda_graph: true          # on a GPU: the env step's torch work replayed as CUDA
 log_interval: 24          # set to agent.num_steps_per_env by the trainer
 schedule:
   num_targets: 6
-  recovery_s: 1.0
+  recovery_s: [1.0, 2.0]   # s after the last instant, drawn per episode (a number: fixed)
   start_delay_s: [0.0, 0.5]
 termination:
   min_base_height: 0.40

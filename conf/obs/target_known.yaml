@@ -5,6 +5,7 @@ long_history: 20
 long_stride: 1
 shuttle_frames: 6
 clip: 100.0
+time_to_hit_floor: -0.5  # s: the actor's time_to_hit held here after the last instant (no countdown to the time-out)
 noise:                  # Table IV; applied only when the stage sets obs_noise: true
   dof_pos: 0.05
   dof_vel: 0.2

@@ -70,3 +70,22 @@ def test_deploy_refuses_bad_metadata(env):
     meta["actor_layout"] = meta["actor_layout"][:-1]
     with pytest.raises(ValueError, match="layout mismatch"):
         DeployLoop(lambda o: o, meta, robot=SimRobot.of_env(env), shuttle=None)
+
+
+def test_deploy_holds_time_to_hit_as_the_policy_was_trained(env):
+    from badminton_rl.mdp.observations import actor_layout
+
+    meta = env.deploy_metadata()
+    assert meta["obs_config"]["time_to_hit_floor"] == -0.5
+    names = [n for n, _ in meta["actor_layout"]]
+    i = sum(d for _, d in meta["actor_layout"][: names.index("time_to_hit")])
+    assert [list(x) for x in actor_layout(env.cfg.obs)] == [list(x) for x in meta["actor_layout"]]
+    reader = SimRobot.of_env(env)
+    st = env._state
+    target = (st.target.pos_w[0].numpy(), st.target.quat_w[0].numpy(), -0.9)
+    old = json.loads(json.dumps(meta))
+    del old["obs_config"]["time_to_hit_floor"]  # exported before the floor existed
+    for m, want in ((meta, -0.5), (old, -0.9)):
+        loop = DeployLoop(lambda o: torch.zeros(1, 21), m, robot=reader, shuttle=None)
+        obs = loop.observe(loop.state(reader.read(), target))
+        assert float(obs[0, i]) == pytest.approx(want)

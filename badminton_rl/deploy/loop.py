@@ -73,7 +73,9 @@ class DeployLoop:
                  cfg: DeployConfig | dict | None = None):
         self.cfg = from_mapping(DeployConfig, cfg, "deploy")
         self.policy, self.meta, self.robot, self.shuttle = policy, meta, robot, shuttle
-        self.obs_cfg = from_mapping(om.ObsConfig, meta["obs_config"], "metadata.obs_config")
+        # a policy exported before obs.time_to_hit_floor existed was trained without it
+        obs_meta = {"time_to_hit_floor": None, **meta["obs_config"]}
+        self.obs_cfg = from_mapping(om.ObsConfig, obs_meta, "metadata.obs_config")
         if self.obs_cfg.variant != "target_known":
             raise ValueError("the EKF deploy loop drives target_known policies; "
                              f"this policy is {self.obs_cfg.variant!r}")

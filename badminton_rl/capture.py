@@ -7,7 +7,9 @@ objects can set it off, and if it then finalizes an unreachable object that owns
 (an earlier env's ``torch.cuda.CUDAGraph`` or Warp graph, kept alive only by a reference
 cycle), that graph is destroyed mid-capture: torch warns ``operation not permitted when stream
 is capturing (function reset)`` and the capture fails (Warp: ``CUDA error 901 ... during
-capture``). This happened on an H100 when a test built a second graphed env in one process.
+capture``). A GPU test that built a second graphed env in one process failed with exactly
+these messages on an H100 (TRAINING.md, session 9); this guard is the fix for that reading of
+it, not yet confirmed on a GPU.
 :func:`no_gc_during_capture` collects first, so such objects go before the capture starts, and
 keeps the collector off until it ends. (``torch.cuda.graph`` collects on entry too, but does not
 stop a collection during the capture; Warp's ``ScopedCapture`` does neither.)

@@ -49,14 +49,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
 
-    from badminton_rl.envs.badminton import BadmintonEnv
-    from badminton_rl.envs.config import env_config_from_hydra
-    from badminton_rl.eval import held_out_overrides
-    from badminton_rl.train import compose_config
+    from badminton_rl.eval import held_out_env
 
-    cfg = compose_config([f"stage={a.stage}", f"num_envs={a.worlds}", f"device={a.device}",
-                          *held_out_overrides(), *a.overrides])
-    env = BadmintonEnv(env_config_from_hydra(cfg))
+    env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
     policy = torch.jit.load(a.policy, map_location=env.device).eval()
     sched = env.schedule
     obs = env.get_observations()

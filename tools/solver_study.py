@@ -70,14 +70,9 @@ def record(worlds: int, steps: int, zero: bool, policy_path: str, overrides: lis
            noise: float = 0.0) -> tuple:
     """The env's trajectory: arrays ``(steps, worlds, n)`` of qpos, qvel, ctrl, warm start;
     ``noise`` > 0 adds Gaussian action noise of that std (1.0: a fresh PPO policy's)."""
-    from badminton_rl.envs.badminton import BadmintonEnv
-    from badminton_rl.envs.config import env_config_from_hydra
-    from badminton_rl.eval import held_out_overrides
-    from badminton_rl.train import compose_config
+    from badminton_rl.eval import held_out_env
 
-    cfg = compose_config(["stage=s2", f"num_envs={worlds}", "device=cpu", *held_out_overrides(),
-                          *overrides])
-    env = BadmintonEnv(env_config_from_hydra(cfg))
+    env = held_out_env("s2", worlds, "cpu", overrides)
     policy = None if zero else torch.jit.load(policy_path, map_location="cpu").eval()
     sim = env.sim
     import warp as wp

@@ -188,6 +188,10 @@ class ObservationBuilder:
         self.num_critic = sum(d for _, d in critic_layout())
         stride = cfg.long_stride
         self._long_idx = torch.arange(cfg.long_history, device=device) * stride
+        # where in the actor terms time_to_hit is held at its floor (None: not held)
+        terms = cfg.actor_terms
+        self._floor_at = (terms.index("time_to_hit") if cfg.time_to_hit_floor is not None
+                          and "time_to_hit" in terms else None)
 
     def reset_history(self, mask: torch.Tensor, frame: torch.Tensor) -> None:
         """Fill the history of masked worlds with ``frame`` ``(N, 63)`` (no stale past)."""
@@ -206,10 +210,8 @@ class ObservationBuilder:
               ) -> torch.Tensor:
         """Actor vector from (possibly noisy) current terms and the history (already pushed)."""
         parts = [terms[t] for t in self.cfg.actor_terms]
-        floor = self.cfg.time_to_hit_floor
-        if floor is not None and "time_to_hit" in self.cfg.actor_terms:
-            i = self.cfg.actor_terms.index("time_to_hit")
-            parts[i] = parts[i].clamp_min(floor)
+        if self._floor_at is not None:
+            parts[self._floor_at] = parts[self._floor_at].clamp_min(self.cfg.time_to_hit_floor)
         if self.cfg.variant == "prediction_free":
             if shuttle_hist is None:
                 raise ValueError("prediction_free observations need the shuttle history")

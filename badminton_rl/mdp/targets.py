@@ -78,8 +78,12 @@ class TargetSchedule:
         self.end_step = torch.zeros(num_envs, dtype=torch.long, device=device)
         lo, hi = cfg.recovery_range()
         self.recovery_steps_range = (round(lo / dt), round(hi / dt))
-        self.recovery_steps = self.recovery_steps_range[1]  # the longest (episode length bound)
         self._arange = torch.arange(num_envs, device=device)
+
+    @property
+    def recovery_steps(self) -> int:
+        """The longest recovery in steps (what the env's episode length is sized by)."""
+        return self.recovery_steps_range[1]
 
     # ------------------------------------------------------------------ sampling
     def resample(self, mask: torch.Tensor, generator: torch.Generator | None = None) -> None:

@@ -97,7 +97,11 @@ def drive_env(stage: str, num_envs: int, steps: int, overrides: list[str]) -> No
 
 def compile_for_cuda(entries, arch: int, formats: list[str]) -> tuple[int, int, list[str]]:
     """Compile each recorded (module, block size) into Warp's kernel cache; returns
-    (compiled, already cached, failures)."""
+    (compiled, already cached, failures).
+
+    Not ``wp.compile_aot_module``: it compiles only the module's default block-size variant,
+    and the tiled mujoco_warp kernels launch with their own (``m.block_dim``), a separate
+    variant with its own hash and cache entry."""
     compiled = cached = 0
     failed = []
     for i, (module, bd) in enumerate(entries, 1):

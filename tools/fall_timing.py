@@ -12,7 +12,6 @@ passed, and JSON with every fall's numbers.
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import torch
@@ -39,20 +38,13 @@ def table(passed: torch.Tensor, k: int) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="policies/target_known/policy.pt")
-    ap.add_argument("--worlds", type=int, default=64)
+    from badminton_rl.eval import study_env_and_policy, study_parser
+
+    ap = study_parser(__doc__.splitlines()[0], worlds=64)
     ap.add_argument("--steps", type=int, default=900)
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--stage", default="s2")
     ap.add_argument("--out", default=None, help="write the JSON here too")
-    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
-
-    from badminton_rl.eval import held_out_env
-
-    env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
-    policy = torch.jit.load(a.policy, map_location=env.device).eval()
+    env, policy = study_env_and_policy(a)
     sched = env.schedule
     obs = env.get_observations()
     rows: dict[str, list[torch.Tensor]] = {"passed": [], "since_last": [], "to_end": []}

@@ -14,7 +14,6 @@ held-out targets (seed 1).
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 
@@ -67,24 +66,17 @@ def stance_split(t: torch.Tensor, ok: torch.Tensor, ori_err: torch.Tensor,
 
 
 def main(argv: list[str] | None = None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="policies/target_known/policy.pt")
-    ap.add_argument("--worlds", type=int, default=8)
+    from badminton_rl.eval import study_env_and_policy, study_parser
+    from badminton_rl.eval.hits import hit_success, success_split
+
+    ap = study_parser(__doc__.splitlines()[0], worlds=8)
     ap.add_argument("--steps", type=int, default=330)
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--stage", default="s2")
     ap.add_argument("--dump", default=None,
                     help="also torch.save the per-instant vectors (target and racket relative to "
                          "the pelvis, normals, racket and pelvis velocities; pelvis yaw frame) "
                          "to this file for further analysis")
-    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
     a = ap.parse_args(argv)
-
-    from badminton_rl.eval import held_out_env
-    from badminton_rl.eval.hits import hit_success, success_split
-
-    env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
-    policy = torch.jit.load(a.policy, map_location=env.device).eval()
+    env, policy = study_env_and_policy(a)
     tgt, rkt, n_tgt, n_rkt, v_rkt, v_base = [], [], [], [], [], []
     obs = env.get_observations()
     with torch.inference_mode():

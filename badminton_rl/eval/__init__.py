@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["held_out_env", "held_out_overrides"]
+import argparse
+
+__all__ = ["held_out_env", "held_out_overrides", "study_env_and_policy", "study_parser"]
 
 
 def held_out_overrides(seed: int = 1, n_raw: int = 2_000_000) -> list[str]:
@@ -22,3 +24,25 @@ def held_out_env(stage: str, num_envs: int, device: str, overrides=()):
     cfg = compose_config([f"stage={stage}", f"num_envs={num_envs}", f"device={device}",
                           *held_out_overrides(), *overrides])
     return BadmintonEnv(env_config_from_hydra(cfg))
+
+
+def study_parser(description: str, *, worlds: int, stage: str = "s2") -> argparse.ArgumentParser:
+    """The command line that the held-out studies in ``tools/`` share: ``--policy`` (a TorchScript
+    export), ``--worlds``, ``--device``, ``--stage`` (whose conditions) and Hydra overrides of
+    ``conf/train.yaml`` (positional). A tool adds its own options, then parses."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--worlds", type=int, default=worlds)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--stage", default=stage)
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/train.yaml")
+    return ap
+
+
+def study_env_and_policy(a: argparse.Namespace):
+    """The held-out env and the loaded policy (on the env's device) for a parsed
+    :func:`study_parser` command line."""
+    import torch
+
+    env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
+    return env, torch.jit.load(a.policy, map_location=env.device).eval()

@@ -1,0 +1,141 @@
+"""Which hits a policy misses: success and errors at the scheduled instants, binned by where the
+target lies from the robot, by the instant's place in the episode and by the footwork it asked.
+
+    python tools/miss_study.py --policy policies/target_known/policy.pt --worlds 170 \
+        --targets 1000 --stage s3 --out outputs/miss_study.json
+
+The held-out targets of ``python -m badminton_rl.eval`` (dataset seed 1), the same conditions
+(``--stage``). At every scheduled instant it records the errors (the hit log's, checked
+against its own computation) and, in the pelvis's heading frame at that instant, where the
+target is (ahead ``x``, left ``y``, height ``z`` above the floor), how far in the plane the
+pelvis is from it, how far the target moved from the previous one (the footwork asked), the
+time since the previous instant, the mean speed in the plane that moving between the two asks
+(m/s, the distance over the time), and the instant's index in the episode (0 = first). It prints
+one table per quantity (success, mean position error and count per bin) and writes every
+instant's numbers as JSON. A diagnostic: it says where the errors' tail comes from, not why.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import torch
+
+from badminton_rl.eval.hits import POS_TOL, hit_success
+from badminton_rl.math3d import quat_apply_inverse, quat_from_yaw
+
+#: bin edges (the outermost bins are open) per recorded quantity
+BINS: dict[str, list[float]] = {
+    "index": [0.5, 1.5, 2.5, 3.5, 4.5],
+    "gap_s": [0.6, 0.8, 1.0, 1.2, 1.5],
+    "target_x": [-0.2, 0.0, 0.2, 0.4, 0.6],
+    "target_y": [-0.6, -0.4, -0.2, 0.0, 0.2, 0.4],
+    "target_z": [1.5, 1.55, 1.6, 1.65],
+    "plane_dist": [0.2, 0.3, 0.4, 0.5, 0.7],
+    "moved": [0.25, 0.5, 0.75, 1.0, 1.5],
+    "speed_needed": [0.5, 0.75, 1.0, 1.25, 1.5],
+}
+
+
+def binned(values: torch.Tensor, success: torch.Tensor, pos_err: torch.Tensor,
+           edges: list[float]) -> list[dict]:
+    """Per bin of ``values`` (``edges`` inner edges; the first bin is ``< edges[0]``, the last
+    ``>= edges[-1]``): the count, the success rate and the mean position error. Values that are
+    NaN (e.g. the gap before an episode's first instant) are left out."""
+    ok = ~torch.isnan(values)
+    v, s, p = values[ok], success[ok].float(), pos_err[ok]
+    idx = torch.bucketize(v, torch.tensor(edges, dtype=v.dtype), right=True)
+    rows = []
+    for b in range(len(edges) + 1):
+        m = idx == b
+        lo = "-inf" if b == 0 else f"{edges[b - 1]:g}"
+        hi = "inf" if b == len(edges) else f"{edges[b]:g}"
+        n = int(m.sum())
+        rows.append({"bin": f"[{lo}, {hi})", "count": n,
+                     "success": float(s[m].mean()) if n else float("nan"),
+                     "pos_err_mean": float(p[m].mean()) if n else float("nan")})
+    return rows
+
+
+def target_in_heading_frame(target_w: torch.Tensor, base_w: torch.Tensor,
+                            base_yaw: torch.Tensor) -> torch.Tensor:
+    """The target relative to the pelvis, turned by minus the pelvis yaw (x ahead, y left);
+    z is the target's own height above the floor."""
+    rel = target_w - base_w
+    out = quat_apply_inverse(quat_from_yaw(base_yaw), rel)
+    out[..., 2] = target_w[..., 2]
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    from badminton_rl.envs.hitlog import hit_errors
+    from badminton_rl.eval import study_env_and_policy, study_parser
+    from badminton_rl.mdp.state import NO_PREVIOUS_HIT_S
+
+    ap = study_parser(__doc__.splitlines()[0], worlds=170, stage="s3")
+    ap.add_argument("--targets", type=int, default=1000)
+    ap.add_argument("--out", default=None, help="write the JSON here too")
+    a = ap.parse_args(argv)
+    env, policy = study_env_and_policy(a)
+    n = env.num_envs
+    index = torch.zeros(n, dtype=torch.long, device=env.device)
+    prev_target = torch.full((n, 3), math.nan, device=env.device)
+    rows: dict[str, list[torch.Tensor]] = {k: [] for k in
+                                           ("pos_err", "ori_err", "speed", *BINS)}
+    obs = env.get_observations()
+    hits = steps = 0
+    max_steps = 50 * env.max_episode_length
+    with torch.inference_mode():
+        while hits < a.targets and steps < max_steps:
+            obs, _, dones, _ = env.step(policy(obs["policy"]))
+            steps += 1
+            s, last = env.step_state, env.hitlog.last
+            m = last["mask"]
+            if m.any():
+                own = hit_errors(s)
+                for key in ("pos_err", "ori_err"):
+                    if not torch.allclose(own[key][m], last[key][m], atol=1e-5):
+                        raise RuntimeError(f"{key} differs from the hit log's at an instant")
+                t = s.target
+                rel = target_in_heading_frame(t.pos_w[m], s.robot.base_pos_w[m],
+                                              s.robot.base_yaw[m])
+                gap = torch.where(t.time_since_hit[m] >= NO_PREVIOUS_HIT_S, math.nan,
+                                  t.time_since_hit[m])
+                new = {"pos_err": last["pos_err"][m], "ori_err": last["ori_err"][m],
+                       "speed": last["speed"][m], "index": index[m].float(), "gap_s": gap,
+                       "target_x": rel[:, 0], "target_y": rel[:, 1], "target_z": rel[:, 2],
+                       "plane_dist": rel[:, :2].norm(dim=-1),
+                       "moved": (t.pos_w[m, :2] - prev_target[m, :2]).norm(dim=-1)}
+                new["speed_needed"] = new["moved"] / new["gap_s"]
+                for key, v in new.items():
+                    rows[key].append(v.cpu())
+                prev_target[m] = t.pos_w[m]
+                index[m] += 1
+                hits += int(m.sum())
+            index[dones] = 0
+            prev_target[dones] = math.nan
+            if steps % 250 == 0:
+                print(f"  [miss_study] step {steps}: {hits}/{a.targets} instants", flush=True)
+    cat = {k: torch.cat(v)[: a.targets] for k, v in rows.items()}
+    ok = hit_success(cat["pos_err"], cat["ori_err"])
+    report = {"policy": a.policy, "stage": a.stage, "worlds": a.worlds,
+              "instants": int(ok.numel()), "success": float(ok.float().mean()),
+              "tables": {k: binned(cat[k], ok, cat["pos_err"], e) for k, e in BINS.items()},
+              "instants_data": {k: v.tolist() for k, v in cat.items()}}
+    print(f"{report['instants']} instants, success {report['success']:.1%} "
+          f"(stage {a.stage} conditions); position misses (>= {POS_TOL} m): "
+          f"{int((cat['pos_err'] >= POS_TOL).sum())}")
+    for k, table in report["tables"].items():
+        print(f"  {k}:")
+        for r in table:
+            print(f"    {r['bin']:>14}  n={r['count']:4d}  success {r['success']:6.1%}  "
+                  f"pos_err {r['pos_err_mean']:.3f} m")
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(report, f)
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -2,6 +2,9 @@
 
     python tools/plot_curves.py outputs/run_a outputs/run_b --out docs/figures/s1_curves.png \\
         --tags Train/mean_reward Train/mean_episode_length Episode/falls_per_episode
+
+Runs that branch from one checkpoint are overlaid, one line each, with ``--run LABEL PATH...``
+(repeated) instead of the positional paths.
 """
 
 from __future__ import annotations
@@ -36,23 +39,34 @@ def read_scalars(paths: list[str], tags: list[str] | None = None) -> dict[str, l
     return {t: sorted(v.items()) for t, v in out.items()}
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("paths", nargs="+", help="run folders or event files, in training order")
+    ap.add_argument("paths", nargs="*", help="run folders or event files, in training order")
+    ap.add_argument("--run", nargs="+", action="append", default=[], metavar=("LABEL", "PATH"),
+                    help="one line per run: a label, then its folders in training order")
     ap.add_argument("--tags", nargs="+", default=DEFAULT_TAGS)
     ap.add_argument("--out", default="outputs/figures/curves.png")
     ap.add_argument("--title", default="")
-    a = ap.parse_args()
-    data = read_scalars(a.paths, a.tags)
-    tags = [t for t in a.tags if data[t]]
+    a = ap.parse_args(argv)
+    if bool(a.paths) == bool(a.run):
+        raise SystemExit("give either run folders (positional) or --run LABEL PATH..., not both")
+    if any(len(r) < 2 for r in a.run):
+        raise SystemExit("--run needs a label and at least one folder")
+    groups = [(r[0], r[1:]) for r in a.run] or [("", a.paths)]
+    runs = [(label, read_scalars(paths, a.tags)) for label, paths in groups]
+    tags = [t for t in a.tags if any(data[t] for _, data in runs)]
     if not tags:
-        raise SystemExit(f"none of the tags {a.tags} found in {a.paths}")
+        raise SystemExit(f"none of the tags {a.tags} found in {[p for _, g in groups for p in g]}")
     cols = 3
     rows = (len(tags) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False)
     for ax, t in zip(axes.flat, tags):
-        xs, ys = zip(*data[t])
-        ax.plot(xs, ys, lw=1.0)
+        for label, data in runs:
+            if data[t]:
+                xs, ys = zip(*data[t])
+                ax.plot(xs, ys, lw=1.0, label=label or None)
+        if a.run:
+            ax.legend(fontsize=7)
         ax.set_title(t, fontsize=9)
         ax.set_xlabel("iteration", fontsize=8)
         ax.tick_params(labelsize=7)

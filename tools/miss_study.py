@@ -4,15 +4,17 @@ target lies from the robot, by the instant's place in the episode and by the foo
     python tools/miss_study.py --policy policies/target_known/policy.pt --worlds 170 \
         --targets 1000 --stage s3 --out outputs/miss_study.json
 
-The held-out targets of ``python -m badminton_rl.eval`` (dataset seed 1), the same conditions
-(``--stage``). At every scheduled instant it records the errors (the hit log's, checked
-against its own computation) and, in the pelvis's heading frame at that instant, where the
-target is (ahead ``x``, left ``y``, height ``z`` above the floor), how far in the plane the
-pelvis is from it, how far the target moved from the previous one (the footwork asked), the
-time since the previous instant, the mean speed in the plane that moving between the two asks
-(m/s, the distance over the time), and the instant's index in the episode (0 = first). It prints
-one table per quantity (success, mean position error and count per bin) and writes every
-instant's numbers as JSON. A diagnostic: it says where the errors' tail comes from, not why.
+The held-out targets of ``python -m badminton_rl.eval`` (dataset seed 1) under ``--stage``'s
+conditions, with the episode going on after its last instant as in training (1-2 s drawn; the
+eval holds 2 s), so the success differs from the eval's by about a point. At every scheduled
+instant it records the errors (the hit log's, checked against its own computation) and, in the
+pelvis's heading frame at that instant, where the target is (ahead ``x``, left ``y``, height
+``z`` above the floor), how far in the plane the pelvis is from it, how far the target moved
+from the previous one (the footwork asked), the time since the previous instant, the mean speed
+in the plane that moving between the two asks (m/s, the distance over the time), and the
+instant's index in the episode (0 = first). It prints one table per quantity (success, mean
+position error and count per bin) and writes every instant's numbers as JSON. A diagnostic: it
+says where the errors' tail comes from, not why.
 """
 
 from __future__ import annotations

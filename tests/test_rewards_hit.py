@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 import torch
 
 from badminton_rl.math3d import quat_from_z_axis
@@ -202,3 +203,16 @@ def test_hit_stance_pays_for_the_target_at_the_offset_in_the_pelvis_frame():
     approx(hit.hit_stance(s, **kw)[2], 1.0)
     s.robot.base_yaw[2] = 0.0
     assert hit.hit_stance(s, **kw)[2] < 0.5  # not with the pelvis facing the net
+
+
+def test_hit_stance_window_can_end_before_the_instant():
+    s = MdpState.zeros(4)
+    s.target.targets_left[:] = 1
+    s.target.time_to_hit[:] = torch.tensor([1.4, 0.5, 0.39, 0.02])
+    s.target.pos_w[:, 0] = -0.15  # at the default offset: 1 wherever the window is open
+    # the default (window_end 0) pays up to the instant, as before
+    approx(hit.hit_stance(s, window_before=1.5), [1.0, 1.0, 1.0, 1.0])
+    # window_end 0.4: paid while 0.4 < time_to_hit <= 1.5, not in the backswing and strike
+    approx(hit.hit_stance(s, window_before=1.5, window_end=0.4), [1.0, 1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="window_end"):
+        hit.hit_stance(s, window_before=0.5, window_end=0.5)

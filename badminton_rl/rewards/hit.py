@@ -84,11 +84,12 @@ def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
     return torch.where(s.target.hit_now, r, torch.zeros_like(r))
 
 
-def _before_instant(s: MdpState, window_before: float) -> torch.Tensor:
-    """Bool (N,): a target pending and its instant at most ``window_before`` s ahead
-    (``0 < time_to_hit <= window_before``), the pre-hit window of the shaping terms."""
+def _before_instant(s: MdpState, window_before: float, window_end: float = 0.0) -> torch.Tensor:
+    """Bool (N,): a target pending and its instant at most ``window_before`` s ahead and more
+    than ``window_end`` s ahead (``window_end < time_to_hit <= window_before``), the pre-hit
+    window of the shaping terms."""
     t = s.target.time_to_hit
-    return (s.target.targets_left > 0) & (t > 0.0) & (t <= window_before)
+    return (s.target.targets_left > 0) & (t > window_end) & (t <= window_before)
 
 
 @reward_term(kind="reward")
@@ -122,12 +123,13 @@ def racket_approach(s: MdpState, *, window_before: float = 0.4, sigma_p: float =
 
 @reward_term(kind="reward")
 def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma: float = 0.4,
-               window_before: float = 0.6) -> torch.Tensor:
+               window_before: float = 0.6, window_end: float = 0.0) -> torch.Tensor:
     """Pre-hit footwork (ours, not the paper's): ``exp(-|e|^2 / sigma^2)`` with ``e`` the
     target's horizontal offset from the pelvis, in the pelvis' yaw frame (x forward, y left),
-    minus ``offset`` (m), in every control step of the last ``window_before`` seconds before a
-    scheduled instant (``0 < time_to_hit <= window_before``, a target pending); 0 elsewhere.
-    Range [0, 1]; ``sigma`` in m.
+    minus ``offset`` (m), in every control step from ``window_before`` s to ``window_end`` s
+    before a scheduled instant (``window_end < time_to_hit <= window_before``, a target
+    pending); 0 elsewhere. Range [0, 1]; ``sigma`` in m. ``window_end`` > 0 leaves the last
+    moments (the backswing and the strike) to the swing terms.
 
     Why: the paper's ``target_approach`` pays for the pelvis anywhere within 0.3 m of the
     target, but the arm can present the face only from some of those stances: with the pelvis
@@ -138,9 +140,12 @@ def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma
     """
     d = quat_apply_inverse(quat_from_yaw(s.robot.base_yaw.reshape(-1)),
                            s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
+    if not 0.0 <= window_end < window_before:
+        raise ValueError(f"hit_stance: window_end ({window_end}) must be >= 0 and below "
+                         f"window_before ({window_before})")
     ex, ey = d[:, 0] - offset[0], d[:, 1] - offset[1]
     r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
-    return torch.where(_before_instant(s, window_before), r, torch.zeros_like(r))
+    return torch.where(_before_instant(s, window_before, window_end), r, torch.zeros_like(r))
 
 
 @reward_term(kind="reward")

@@ -47,9 +47,11 @@ rewards:
   # present the face to a target ahead of the pelvis (TRAINING.md "S2, run 4"). S2 run 5 trained
   # it at 50 (no effect in 432 iterations), then 150: targets ahead of the pelvis 42 % -> 24 % of
   # the instants (TRAINING.md "S2, run 5"). S3 drops it.
+  # window_end (s) > 0 stops it that long before the instant (it then pays while
+  # window_end < time_to_hit <= window_before), leaving the backswing to the swing terms.
   hit_stance:
     weight: 150.0
-    params: {offset: [-0.15, 0.0], sigma: 0.4, window_before: 0.6}
+    params: {offset: [-0.15, 0.0], sigma: 0.4, window_before: 0.6, window_end: 0.0}
   y_align: {weight: 5.0, params: {window_before: 0.5, window_after: 0.2}}
   # hold returns -sum_arm (q - q_hold)^2 <= 0, so its weight is positive (as in the paper)
   hold: {weight: 10.0, params: {min_time_to_hit: 1.0, follow_through: 0.3}}

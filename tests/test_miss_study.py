@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 import torch
 
 
@@ -47,3 +48,8 @@ def test_main_runs_the_shipped_policy_and_its_tables_add_up(load_tool, small_dat
         nan = sum(1 for v in rep["instants_data"][name] if math.isnan(v))
         assert counted + nan == 3, name
     assert rep["tables"]["index"][0]["count"] >= 1  # the first instant of an episode is index 0
+
+
+def test_a_missing_policy_file_is_a_clear_error(load_tool, tmp_path):
+    with pytest.raises(SystemExit, match="policy file not found"):
+        load_tool("miss_study").main(["--policy", str(tmp_path / "none.pt")])

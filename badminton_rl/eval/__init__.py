@@ -41,8 +41,13 @@ def study_parser(description: str, *, worlds: int, stage: str = "s2") -> argpars
 
 def study_env_and_policy(a: argparse.Namespace):
     """The held-out env and the loaded policy (on the env's device) for a parsed
-    :func:`study_parser` command line."""
+    :func:`study_parser` command line; a missing policy file is a clear error before the env
+    is built."""
+    from pathlib import Path
+
     import torch
 
+    if not Path(a.policy).is_file():
+        raise SystemExit(f"policy file not found: {a.policy}")
     env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
     return env, torch.jit.load(a.policy, map_location=env.device).eval()

@@ -138,11 +138,11 @@ def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma
     the targets it meets more than 0.1 m ahead (TRAINING.md, "S2, run 4"). The default offset is
     the middle of the stance map's reachable region (target 0.15 m behind the pelvis).
     """
-    d = quat_apply_inverse(quat_from_yaw(s.robot.base_yaw.reshape(-1)),
-                           s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
     if not 0.0 <= window_end < window_before:
         raise ValueError(f"hit_stance: window_end ({window_end}) must be >= 0 and below "
                          f"window_before ({window_before})")
+    d = quat_apply_inverse(quat_from_yaw(s.robot.base_yaw.reshape(-1)),
+                           s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
     ex, ey = d[:, 0] - offset[0], d[:, 1] - offset[1]
     r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
     return torch.where(_before_instant(s, window_before, window_end), r, torch.zeros_like(r))

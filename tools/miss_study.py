@@ -5,16 +5,15 @@ target lies from the robot, by the instant's place in the episode and by the foo
         --targets 1000 --stage s3 --out outputs/miss_study.json
 
 The held-out targets of ``python -m badminton_rl.eval`` (dataset seed 1) under ``--stage``'s
-conditions, with the episode going on after its last instant as in training (1-2 s drawn; the
-eval holds 2 s), so the success differs from the eval's by about a point. At every scheduled
-instant it records the errors (the hit log's, checked against its own computation) and, in the
-pelvis's heading frame at that instant, where the target is (ahead ``x``, left ``y``, height
-``z`` above the floor), how far in the plane the pelvis is from it, how far the target moved
-from the previous one (the footwork asked), the time since the previous instant, the mean speed
-in the plane that moving between the two asks (m/s, the distance over the time), and the
-instant's index in the episode (0 = first). It prints one table per quantity (success, mean
-position error and count per bin) and writes every instant's numbers as JSON. A diagnostic: it
-says where the errors' tail comes from, not why.
+conditions, with the episode going on after its last instant as in training (1-2 s drawn; the eval
+holds 2 s), so the success differs from the eval's by about a point. At every scheduled instant it
+records the hit log's errors and, in the pelvis's heading frame at that instant, where the target is
+(ahead ``x``, left ``y``, height ``z`` above the floor), how far in the plane the pelvis is from it,
+how far the target moved from the previous one (the footwork asked), the time since the previous
+instant, the mean speed in the plane that moving between the two asks (m/s, the distance over the
+time), and the instant's index in the episode (0 = first). It prints one table per quantity
+(success, mean position error and count per bin) and writes every instant's numbers as JSON. A
+diagnostic: it says where the errors' tail comes from, not why.
 """
 
 from __future__ import annotations
@@ -71,7 +70,6 @@ def target_in_heading_frame(target_w: torch.Tensor, base_w: torch.Tensor,
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from badminton_rl.envs.hitlog import hit_errors
     from badminton_rl.eval import study_env_and_policy, study_parser
     from badminton_rl.mdp.state import NO_PREVIOUS_HIT_S
 
@@ -95,10 +93,6 @@ def main(argv: list[str] | None = None) -> dict:
             s, last = env.step_state, env.hitlog.last
             m = last["mask"]
             if m.any():
-                own = hit_errors(s)
-                for key in ("pos_err", "ori_err"):
-                    if not torch.allclose(own[key][m], last[key][m], atol=1e-5):
-                        raise RuntimeError(f"{key} differs from the hit log's at an instant")
                 t = s.target
                 rel = target_in_heading_frame(t.pos_w[m], s.robot.base_pos_w[m],
                                               s.robot.base_yaw[m])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 __all__ = ["held_out_env", "held_out_overrides", "study_env_and_policy", "study_parser"]
 
@@ -43,8 +44,6 @@ def study_env_and_policy(a: argparse.Namespace):
     """The held-out env and the loaded policy (on the env's device) for a parsed
     :func:`study_parser` command line; a missing policy file is a clear error before the env
     is built."""
-    from pathlib import Path
-
     import torch
 
     if not Path(a.policy).is_file():

@@ -216,3 +216,32 @@ def test_hit_stance_window_can_end_before_the_instant():
     approx(hit.hit_stance(s, window_before=1.5, window_end=0.4), [1.0, 1.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="window_end"):
         hit.hit_stance(s, window_before=0.5, window_end=0.5)
+
+
+def test_hit_speed_pays_speed_along_the_normal_scaled_by_precision():
+    s = MdpState.zeros(4)
+    s.target.hit_now[:] = torch.tensor([True, True, True, False])
+    s.racket.lin_vel_w[:, 2] = torch.tensor([2.75, 1e3, -3.0, 5.0])  # n* is world +z
+    r = hit.hit_speed(s, speed_goal=5.5, sigma_p=0.01, sigma_r=0.5)
+    approx(r, [0.5, 1.0, 0.0, 0.0])  # linear to the goal, capped at 1; against n* and off-instant: 0
+    s.racket.pos_w[0, 0] = 0.1  # 0.1 m off: the speed is paid at exp(-0.01 / 0.01)
+    s.racket.quat_w[1] = rot_x(0.25)  # 0.25 rad off: exp(-0.25 / 0.5)
+    r = hit.hit_speed(s, speed_goal=5.5, sigma_p=0.01, sigma_r=0.5)
+    approx(r, [0.5 * math.exp(-1.0), math.exp(-0.5), 0.0, 0.0])
+
+
+def test_hit_speed_rises_with_speed_and_falls_with_error():
+    s = MdpState.zeros(8)
+    s.target.hit_now[:] = True
+    s.racket.lin_vel_w[:, 2] = torch.linspace(0.5, 5.0, 8)
+    r = hit.hit_speed(s)
+    assert torch.all(r[1:] > r[:-1])
+    s.racket.lin_vel_w[:, 2] = 4.0
+    s.racket.pos_w[:, 1] = torch.linspace(0.0, 0.3, 8)
+    r = hit.hit_speed(s)
+    assert torch.all(r[1:] < r[:-1]) and torch.all(r > 0)
+
+
+def test_hit_speed_rejects_a_non_positive_goal():
+    with pytest.raises(ValueError, match="speed_goal"):
+        hit.hit_speed(MdpState.zeros(1), speed_goal=0.0)

@@ -18,8 +18,8 @@ from ..math3d import angle_between, quat_apply_inverse, quat_axis, quat_from_yaw
 from ..mdp.state import MdpState
 from .registry import reward_term
 
-__all__ = ["SPEED_CREDIT", "hold", "precision_kernel", "racket_approach", "racket_errors", "swing",
-           "swing_reward", "y_align"]
+__all__ = ["SPEED_CREDIT", "hit_speed", "hold", "precision_kernel", "racket_approach",
+           "racket_errors", "swing", "swing_reward", "y_align"]
 
 SPEED_CREDIT = 0.3  # weight of the racket-speed part r_v inside r_swing (the paper's 0.3)
 
@@ -81,6 +81,32 @@ def swing(s: MdpState, *, sigma_p: float = 2.0, sigma_r: float = 8.0,
     """
     r = swing_reward(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w,
                      s.target.pos_w, s.target.quat_w, sigma_p, sigma_r, sigma_v)
+    return torch.where(s.target.hit_now, r, torch.zeros_like(r))
+
+
+@reward_term(kind="reward")
+def hit_speed(s: MdpState, *, speed_goal: float = 5.5, sigma_p: float = 0.01,
+              sigma_r: float = 0.5) -> torch.Tensor:
+    """Speed at a precise hit (ours, not the paper's):
+    ``1[hit_now] * exp(-e_pos^2 / sigma_p) * exp(-e_ori / sigma_r) * min(1, max(0, v . n*) / speed_goal)``.
+
+    Active only in the control step that holds a scheduled instant, like :func:`swing`; range
+    [0, 1]. Units: ``speed_goal`` m/s, ``sigma_p`` m^2 (0.01: a 0.1 m error keeps e^-1),
+    ``sigma_r`` rad.
+
+    Why: the paper's speed credit inside r_swing, ``0.3 (1 - exp(-v / 3))``, saturates early and
+    is added to the precision part, so its slope at the learned 2.6-2.9 m/s (0.04 per m/s) is
+    small next to what precision pays, and it pays as much for a fast miss as for a fast hit.
+    This term pays linearly up to ``speed_goal`` and only in proportion to a tight precision
+    kernel, so speed is worth most where the hit is good and never buys a miss
+    (TRAINING.md, "S3, run 4").
+    """
+    if not speed_goal > 0.0:
+        raise ValueError(f"hit_speed: speed_goal must be > 0 m/s, got {speed_goal}")
+    e = racket_errors(s.racket.pos_w, s.racket.quat_w, s.racket.lin_vel_w, s.target.pos_w,
+                      s.target.quat_w)
+    speed = torch.clamp(e["speed_normal"] / speed_goal, min=0.0, max=1.0)
+    r = precision_kernel(e["pos_err"], e["ori_err"], sigma_p, sigma_r) * speed
     return torch.where(s.target.hit_now, r, torch.zeros_like(r))
 
 

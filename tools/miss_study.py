@@ -11,9 +11,9 @@ records the hit log's errors and, in the pelvis's heading frame at that instant,
 (ahead ``x``, left ``y``, height ``z`` above the floor), how far in the plane the pelvis is from it,
 how far the target moved from the previous one (the footwork asked), the time since the previous
 instant, the mean speed in the plane that moving between the two asks (m/s, the distance over the
-time), and the instant's index in the episode (0 = first). It prints one table per quantity
-(success, mean position error and count per bin) and writes every instant's numbers as JSON. A
-diagnostic: it says where the errors' tail comes from, not why.
+time), the racket's speed at the instant, and the instant's index in the episode (0 = first). It
+prints one table per quantity (success, mean position error and count per bin) and writes every
+instant's numbers as JSON. A diagnostic: it says where the errors' tail comes from, not why.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ BINS: dict[str, list[float]] = {
     "plane_dist": [0.2, 0.3, 0.4, 0.5, 0.7],
     "moved": [0.25, 0.5, 0.75, 1.0, 1.5],
     "speed_needed": [0.5, 0.75, 1.0, 1.25, 1.5],
+    "speed": [2.0, 2.5, 3.0, 3.5, 4.5],  # the racket's speed at the instant (m/s)
 }
 
 

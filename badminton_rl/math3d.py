@@ -19,6 +19,7 @@ __all__ = [
     "quat_from_z_axis",
     "quat_mul",
     "quat_to_matrix",
+    "to_yaw_frame",
     "yaw_from_quat",
 ]
 
@@ -145,6 +146,12 @@ def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:
     h = 0.5 * yaw
     zero = torch.zeros_like(h)
     return torch.stack((torch.cos(h), zero, zero, torch.sin(h)), dim=-1)
+
+
+def to_yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """World vectors ``(..., 3)`` in the frame turned by ``yaw`` (rad, ``(...)``) about world z,
+    e.g. the pelvis' heading frame (x forward, y left)."""
+    return quat_apply_inverse(quat_from_yaw(yaw), v)
 
 
 def angle_between(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

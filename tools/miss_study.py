@@ -24,7 +24,7 @@ import math
 import torch
 
 from badminton_rl.eval.hits import POS_TOL, hit_success
-from badminton_rl.math3d import quat_apply_inverse, quat_from_yaw
+from badminton_rl.math3d import to_yaw_frame
 
 #: bin edges (the outermost bins are open) per recorded quantity
 BINS: dict[str, list[float]] = {
@@ -64,8 +64,7 @@ def target_in_heading_frame(target_w: torch.Tensor, base_w: torch.Tensor,
                             base_yaw: torch.Tensor) -> torch.Tensor:
     """The target relative to the pelvis, turned by minus the pelvis yaw (x ahead, y left);
     z is the target's own height above the floor."""
-    rel = target_w - base_w
-    out = quat_apply_inverse(quat_from_yaw(base_yaw), rel)
+    out = to_yaw_frame(target_w - base_w, base_yaw)
     out[..., 2] = target_w[..., 2]
     return out
 
@@ -82,8 +81,7 @@ def main(argv: list[str] | None = None) -> dict:
     n = env.num_envs
     index = torch.zeros(n, dtype=torch.long, device=env.device)
     prev_target = torch.full((n, 3), math.nan, device=env.device)
-    rows: dict[str, list[torch.Tensor]] = {k: [] for k in
-                                           ("pos_err", "ori_err", "speed", *BINS)}
+    rows: dict[str, list[torch.Tensor]] = {k: [] for k in ("pos_err", "ori_err", *BINS)}
     obs = env.get_observations()
     hits = steps = 0
     max_steps = 50 * env.max_episode_length

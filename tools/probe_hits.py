@@ -19,12 +19,7 @@ import json
 
 import torch
 
-from badminton_rl.math3d import angle_between, quat_apply_inverse, quat_axis, quat_from_yaw
-
-
-def _yaw_frame(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-    """World vectors ``(M, 3)`` in the frame turned by ``yaw`` about z."""
-    return quat_apply_inverse(quat_from_yaw(yaw), v)
+from badminton_rl.math3d import angle_between, quat_axis, to_yaw_frame
 
 
 def _axis_corr(a: torch.Tensor, b: torch.Tensor) -> list[float]:
@@ -85,12 +80,12 @@ def main(argv: list[str] | None = None) -> dict:
             s = env.step_state
             m = s.target.hit_now
             base, yaw = s.robot.base_pos_w[m], s.robot.base_yaw[m].reshape(-1)
-            tgt.append(_yaw_frame(s.target.pos_w[m] - base, yaw))
-            rkt.append(_yaw_frame(s.racket.pos_w[m] - base, yaw))
-            n_tgt.append(_yaw_frame(quat_axis(s.target.quat_w[m], 2), yaw))
-            n_rkt.append(_yaw_frame(quat_axis(s.racket.quat_w[m], 2), yaw))
-            v_rkt.append(_yaw_frame(s.racket.lin_vel_w[m], yaw))
-            v_base.append(_yaw_frame(s.robot.base_lin_vel_w[m], yaw))
+            tgt.append(to_yaw_frame(s.target.pos_w[m] - base, yaw))
+            rkt.append(to_yaw_frame(s.racket.pos_w[m] - base, yaw))
+            n_tgt.append(to_yaw_frame(quat_axis(s.target.quat_w[m], 2), yaw))
+            n_rkt.append(to_yaw_frame(quat_axis(s.racket.quat_w[m], 2), yaw))
+            v_rkt.append(to_yaw_frame(s.racket.lin_vel_w[m], yaw))
+            v_base.append(to_yaw_frame(s.robot.base_lin_vel_w[m], yaw))
     t, r = torch.cat(tgt).cpu(), torch.cat(rkt).cpu()
     nt, nr, v = torch.cat(n_tgt).cpu(), torch.cat(n_rkt).cpu(), torch.cat(v_rkt).cpu()
     if len(t) == 0:

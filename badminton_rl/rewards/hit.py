@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 
-from ..math3d import angle_between, quat_apply_inverse, quat_axis, quat_from_yaw
+from ..math3d import angle_between, quat_axis, to_yaw_frame
 from ..mdp.state import MdpState
 from .registry import reward_term
 
@@ -167,8 +167,7 @@ def hit_stance(s: MdpState, *, offset: tuple[float, float] = (-0.15, 0.0), sigma
     if not 0.0 <= window_end < window_before:
         raise ValueError(f"hit_stance: window_end ({window_end}) must be >= 0 and below "
                          f"window_before ({window_before})")
-    d = quat_apply_inverse(quat_from_yaw(s.robot.base_yaw.reshape(-1)),
-                           s.target.pos_w - s.robot.base_pos_w)  # the pelvis' yaw frame
+    d = to_yaw_frame(s.target.pos_w - s.robot.base_pos_w, s.robot.base_yaw.reshape(-1))
     ex, ey = d[:, 0] - offset[0], d[:, 1] - offset[1]
     r = torch.exp(-(ex * ex + ey * ey) / (sigma * sigma))
     return torch.where(_before_instant(s, window_before, window_end), r, torch.zeros_like(r))

@@ -9,7 +9,9 @@
 # earlier call on the same warm machine). The checkpoint, the tensorboard events and the log are
 # copied to $OUT so they come back even if the machine is given back afterwards (EVAL=1 also
 # exports and evaluates the chunk's policy, PROBE=1 runs tools/probe_hits.py on it; see the end). Expects the
-# staged packages of ../shared/device/prepare.sh in /tmp/site.
+# staged packages of ../shared/device/prepare.sh in /tmp/site. LABEL=name (default: STAGE) names
+# the run folder and the files in $OUT, so that two chunks can run side by side in one call
+# (e.g. a branch and its control on one GPU: `LABEL=C ... & LABEL=A3 ... & wait`).
 set -euo pipefail
 stage=${1:?stage}; minutes=${2:?minutes}; resume=${3:-}
 shift $(( $# >= 3 ? 3 : $# ))
@@ -18,34 +20,35 @@ device=${DEVICE:-cuda}; py=${PYTHON:-python}  # DEVICE=cpu PYTHON=.venv/bin/pyth
 if [[ $device == cuda* ]]; then
   test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
 fi
-run=/tmp/runs/${stage}_$(date +%H%M%S)
+label=${LABEL:-$stage}
+run=/tmp/runs/${label}_$(date +%H%M%S)
 args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000 max_minutes="$minutes"
       save_interval=100 hydra.run.dir="$run")
 [[ -n $resume ]] && args+=(resume="$resume")
-"$py" -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${stage}.log" 2>&1 || {
-  tail -40 "${OUT:-/tmp}/train_${stage}.log"; exit 1; }
+"$py" -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${label}.log" 2>&1 || {
+  tail -40 "${OUT:-/tmp}/train_${label}.log"; exit 1; }
 grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|falls_after_last|invalid_per|Hit/success|Episode_Reward/hit_stance|Sim/overflow_events|done:" \
-  "${OUT:-/tmp}/train_${stage}.log" | tail -16
+  "${OUT:-/tmp}/train_${label}.log" | tail -16
 # the hit metrics' trajectory, one line per 25 iterations: iteration, pos_err, ori_err, speed,
 # success, sigma_p
 awk '/Learning iteration/ {match($0, /iteration [0-9]+/); it = substr($0, RSTART + 10, RLENGTH - 10)}
      /Hit\/pos_err:/ {pe = $2} /Hit\/ori_err:/ {oe = $2} /Hit\/speed:/ {sp = $2}
      /Hit\/success_rate:/ {sr = $2}
      /Curriculum\/sigma_p:/ {if (it % 25 == 0) printf "it %s pos %s ori %s speed %s succ %s sigma_p %s\n", it, pe, oe, sp, sr, $2}' \
-  "${OUT:-/tmp}/train_${stage}.log" | tail -30
+  "${OUT:-/tmp}/train_${label}.log" | tail -30
 if [[ -n ${OUT:-} ]]; then
-  cp "$run/model_last.pt" "$OUT/${stage}_model_last.pt"
-  cp "$run"/events.out.tfevents.* "$OUT/"
+  cp "$run/model_last.pt" "$OUT/${label}_model_last.pt"
+  for f in "$run"/events.out.tfevents.*; do cp "$f" "$OUT/${label}_$(basename "$f")"; done
 fi
 # EVAL=1: export the chunk's checkpoint and evaluate it on 1000 held-out targets under this
 # stage's conditions (and EVAL_STAGE's, e.g. EVAL_STAGE=s3 for randomisation on), in the same call
 if [[ ${EVAL:-0} == 1 ]]; then
-  "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "${OUT:-/tmp}/eval_${stage}.log" 2>&1
+  "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "${OUT:-/tmp}/eval_${label}.log" 2>&1
   for st in "$stage" ${EVAL_STAGE:-}; do
     timeout 180 "$py" -m badminton_rl.eval --policy "$run/policy/policy.pt" \
-      --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "${OUT:-/tmp}/eval_${stage}_as_${st}.json" \
-      >> "${OUT:-/tmp}/eval_${stage}.log" 2>&1 || echo "eval under $st failed (see eval_${stage}.log)"
-    grep "^\[eval\] [0-9]* targets" "${OUT:-/tmp}/eval_${stage}.log" | tail -1
+      --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "${OUT:-/tmp}/eval_${label}_as_${st}.json" \
+      >> "${OUT:-/tmp}/eval_${label}.log" 2>&1 || echo "eval under $st failed (see eval_${label}.log)"
+    grep "^\[eval\] [0-9]* targets" "${OUT:-/tmp}/eval_${label}.log" | tail -1
   done
 fi
 # PROBE=1: where the racket and the stance are at the instants (tools/probe_hits.py, S2
@@ -54,7 +57,7 @@ fi
 if [[ ${PROBE:-0} == 1 ]]; then
   test -f "$run/policy/policy.pt" || "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > /dev/null 2>&1
   timeout 180 "$py" tools/probe_hits.py --policy "$run/policy/policy.pt" --device "$device" \
-    --worlds "${PROBE_WORLDS:-256}" > "${OUT:-/tmp}/probe_${stage}.txt" 2>&1 || echo "probe failed (see probe_${stage}.txt)"
-  grep -v '^{' "${OUT:-/tmp}/probe_${stage}.txt" | grep -v -i warning | tail -9
+    --worlds "${PROBE_WORLDS:-256}" > "${OUT:-/tmp}/probe_${label}.txt" 2>&1 || echo "probe failed (see probe_${label}.txt)"
+  grep -v '^{' "${OUT:-/tmp}/probe_${label}.txt" | grep -v -i warning | tail -9
 fi
 echo "run folder on this machine: $run"

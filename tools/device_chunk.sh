@@ -22,20 +22,21 @@ if [[ $device == cuda* ]]; then
 fi
 label=${LABEL:-$stage}
 run=/tmp/runs/${label}_$(date +%H%M%S)
+log=${OUT:-/tmp}/train_${label}.log; eval_log=${OUT:-/tmp}/eval_${label}.log
 args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000 max_minutes="$minutes"
       save_interval=100 hydra.run.dir="$run")
 [[ -n $resume ]] && args+=(resume="$resume")
-"$py" -m badminton_rl.train "${args[@]}" "$@" > "${OUT:-/tmp}/train_${label}.log" 2>&1 || {
-  tail -40 "${OUT:-/tmp}/train_${label}.log"; exit 1; }
-grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|falls_after_last|invalid_per|Hit/success|Episode_Reward/hit_stance|Sim/overflow_events|done:" \
-  "${OUT:-/tmp}/train_${label}.log" | tail -16
+"$py" -m badminton_rl.train "${args[@]}" "$@" > "$log" 2>&1 || {
+  tail -40 "$log"; exit 1; }
+grep -E "Learning iteration|Mean reward|Mean episode length|falls_per|falls_after_last|invalid_per|Hit/success|Episode_Reward/hit_stance|Episode_Reward/hit_speed|Sim/overflow_events|done:" \
+  "$log" | tail -16
 # the hit metrics' trajectory, one line per 25 iterations: iteration, pos_err, ori_err, speed,
 # success, sigma_p
 awk '/Learning iteration/ {match($0, /iteration [0-9]+/); it = substr($0, RSTART + 10, RLENGTH - 10)}
      /Hit\/pos_err:/ {pe = $2} /Hit\/ori_err:/ {oe = $2} /Hit\/speed:/ {sp = $2}
      /Hit\/success_rate:/ {sr = $2}
      /Curriculum\/sigma_p:/ {if (it % 25 == 0) printf "it %s pos %s ori %s speed %s succ %s sigma_p %s\n", it, pe, oe, sp, sr, $2}' \
-  "${OUT:-/tmp}/train_${label}.log" | tail -30
+  "$log" | tail -30
 if [[ -n ${OUT:-} ]]; then
   cp "$run/model_last.pt" "$OUT/${label}_model_last.pt"
   for f in "$run"/events.out.tfevents.*; do cp "$f" "$OUT/${label}_$(basename "$f")"; done
@@ -43,12 +44,12 @@ fi
 # EVAL=1: export the chunk's checkpoint and evaluate it on 1000 held-out targets under this
 # stage's conditions (and EVAL_STAGE's, e.g. EVAL_STAGE=s3 for randomisation on), in the same call
 if [[ ${EVAL:-0} == 1 ]]; then
-  "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "${OUT:-/tmp}/eval_${label}.log" 2>&1
+  "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "$eval_log" 2>&1
   for st in "$stage" ${EVAL_STAGE:-}; do
     timeout 180 "$py" -m badminton_rl.eval --policy "$run/policy/policy.pt" \
       --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "${OUT:-/tmp}/eval_${label}_as_${st}.json" \
-      >> "${OUT:-/tmp}/eval_${label}.log" 2>&1 || echo "eval under $st failed (see eval_${label}.log)"
-    grep "^\[eval\] [0-9]* targets" "${OUT:-/tmp}/eval_${label}.log" | tail -1
+      >> "$eval_log" 2>&1 || echo "eval under $st failed (see eval_${label}.log)"
+    grep "^\[eval\] [0-9]* targets" "$eval_log" | tail -1
   done
 fi
 # PROBE=1: where the racket and the stance are at the instants (tools/probe_hits.py, S2

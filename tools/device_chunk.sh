@@ -22,7 +22,8 @@ if [[ $device == cuda* ]]; then
 fi
 label=${LABEL:-$stage}
 run=/tmp/runs/${label}_$(date +%H%M%S)
-log=${OUT:-/tmp}/train_${label}.log; eval_log=${OUT:-/tmp}/eval_${label}.log
+dest=${OUT:-/tmp}  # where the logs, evals and probe go (the checkpoint and events: $OUT only)
+log=$dest/train_${label}.log; eval_log=$dest/eval_${label}.log
 args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000 max_minutes="$minutes"
       save_interval=100 hydra.run.dir="$run")
 [[ -n $resume ]] && args+=(resume="$resume")
@@ -47,7 +48,7 @@ if [[ ${EVAL:-0} == 1 ]]; then
   "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > "$eval_log" 2>&1
   for st in "$stage" ${EVAL_STAGE:-}; do
     timeout 180 "$py" -m badminton_rl.eval --policy "$run/policy/policy.pt" \
-      --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "${OUT:-/tmp}/eval_${label}_as_${st}.json" \
+      --targets "${EVAL_TARGETS:-1000}" --device "$device" --num-envs "${EVAL_ENVS:-170}" --stage "$st" --out "$dest/eval_${label}_as_${st}.json" \
       >> "$eval_log" 2>&1 || echo "eval under $st failed (see eval_${label}.log)"
     grep "^\[eval\] [0-9]* targets" "$eval_log" | tail -1
   done
@@ -58,7 +59,7 @@ fi
 if [[ ${PROBE:-0} == 1 ]]; then
   test -f "$run/policy/policy.pt" || "$py" -m badminton_rl.export "$run/model_last.pt" --out "$run/policy" > /dev/null 2>&1
   timeout 180 "$py" tools/probe_hits.py --policy "$run/policy/policy.pt" --device "$device" \
-    --worlds "${PROBE_WORLDS:-256}" > "${OUT:-/tmp}/probe_${label}.txt" 2>&1 || echo "probe failed (see probe_${label}.txt)"
-  grep -v '^{' "${OUT:-/tmp}/probe_${label}.txt" | grep -v -i warning | tail -9
+    --worlds "${PROBE_WORLDS:-256}" > "$dest/probe_${label}.txt" 2>&1 || echo "probe failed (see probe_${label}.txt)"
+  grep -v '^{' "$dest/probe_${label}.txt" | grep -v -i warning | tail -9
 fi
 echo "run folder on this machine: $run"

@@ -31,6 +31,7 @@ S3 = {k: v for k, v in S2.items()
       if k not in ("feet_height", "feet_distance", "sym_contact_forces", "sym_step",
                    "target_approach", "racket_approach", "hit_stance")}
 S3["dof_torque_limit"] = -0.5
+S3["hit_speed"] = 4000.0  # ours, on in S3 since session 39
 
 TIGHT = {"sigma_p": 0.1, "sigma_r": 1.0, "sigma_v": 3.0}
 LOOSE = {"sigma_p": 2.0, "sigma_r": 8.0, "sigma_v": 3.0}
@@ -112,7 +113,7 @@ def test_list_terms_prints_the_table(capsys, load_tool):
     tool = load_tool("list_terms")
     assert tool.main(["stage=s3"]) == 0
     out = capsys.readouterr().out
-    assert "stage s3: 22 terms" in out
+    assert "stage s3: 23 terms" in out
     lines = out.splitlines()
     body = lines[next(i for i, line in enumerate(lines) if line.startswith("---")) + 1:]
     rows = {line.split()[0]: line.split() for line in body if line.strip()}

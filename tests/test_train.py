@@ -66,16 +66,22 @@ def test_s2_resumes_from_s1(s1_run, tmp_path, small_dataset_path):
     assert "Curriculum/sigma_p" in _tags(tmp_path)
 
 
+def _with_last_stage(run_dir: Path, dest: Path, **fields) -> Path:
+    """A copy of the run's checkpoint whose last stage record says ``fields`` (another robot,
+    another card)."""
+    from badminton_rl.rl.checkpoint import save_atomic
+
+    data = load_checkpoint(run_dir / "model_last.pt")
+    data["infos"]["stages"][-1].update(fields)
+    save_atomic(data, dest)
+    return dest
+
+
 def test_resume_on_changed_robot_files_starts_a_new_stage_record(s1_run, tmp_path,
                                                                  small_dataset_path, capsys):
-    from badminton_rl.rl.checkpoint import save_atomic
     from badminton_rl.train import run
 
-    out, _ = s1_run
-    data = load_checkpoint(out / "model_last.pt")
-    data["infos"]["stages"][-1]["robot_sha256"] = "0123456789abcdef"  # "another robot"
-    old = tmp_path / "old_robot.pt"
-    save_atomic(data, old)
+    old = _with_last_stage(s1_run[0], tmp_path / "old_robot.pt", robot_sha256="0123456789abcdef")
     cfg = compose_train(["stage=s1", "num_envs=8", "device=cpu", "max_iterations=1",
                          f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
                          "agent.num_steps_per_env=8", f"resume={old}"])
@@ -84,6 +90,28 @@ def test_resume_on_changed_robot_files_starts_a_new_stage_record(s1_run, tmp_pat
     stages = load_checkpoint(tmp_path / "run" / "model_last.pt")["infos"]["stages"]
     assert [(s["stage"], s["iterations"]) for s in stages] == [("s1", 2), ("s1", 1)]
     assert [s["robot_sha256"] for s in stages] == ["0123456789abcdef", robot_files_sha256()]
+
+
+def test_resume_on_another_card_or_world_count_starts_a_new_stage_record(s1_run, tmp_path,
+                                                                        small_dataset_path, capsys):
+    from badminton_rl.train import run
+
+    out, _ = s1_run
+    other = _with_last_stage(out, tmp_path / "other_card.pt", device="NVIDIA H200")
+    base = ["stage=s1", "device=cpu", "max_iterations=1", f"env.dataset.path={small_dataset_path}",
+            "env.dataset.n_raw=100000", "agent.num_steps_per_env=8"]
+    run(compose_train(base + ["num_envs=8", f"resume={other}"]), str(tmp_path / "card"))
+    assert "ran on NVIDIA H200 with 8 worlds, this run on cpu with 8" in capsys.readouterr().out
+    stages = load_checkpoint(tmp_path / "card" / "model_last.pt")["infos"]["stages"]
+    assert [(s["stage"], s["device"], s["iterations"]) for s in stages] == [
+        ("s1", "NVIDIA H200", 2), ("s1", "cpu", 1)]
+    # the same card with another world count splits too; the same card and count continue
+    run(compose_train(base + ["num_envs=4", f"resume={out / 'model_last.pt'}"]), str(tmp_path / "n"))
+    stages = load_checkpoint(tmp_path / "n" / "model_last.pt")["infos"]["stages"]
+    assert [(s["num_envs"], s["iterations"]) for s in stages] == [(8, 2), (4, 1)]
+    run(compose_train(base + ["num_envs=8", f"resume={out / 'model_last.pt'}"]), str(tmp_path / "s"))
+    stages = load_checkpoint(tmp_path / "s" / "model_last.pt")["infos"]["stages"]
+    assert [(s["num_envs"], s["start_iteration"], s["iterations"]) for s in stages] == [(8, 0, 3)]
 
 
 def test_resume_gives_identical_actions_and_iteration(s1_run, small_dataset_path):

@@ -39,12 +39,16 @@ class BadmintonRunner(OnPolicyRunner):
         # off in training; tools/bench_train.py turns it on for the rollout's breakdown
         self.rollout_timer = RolloutTimer(self.device, enabled=False)
 
+    def _device_name(self) -> str:
+        """The card this runner trains on (its name), or "cpu"."""
+        dev = str(self.device)
+        return torch.cuda.get_device_name(dev) if dev.startswith("cuda") else "cpu"
+
     def _stages(self) -> list[dict]:
-        dev = torch.cuda.get_device_name() if torch.cuda.is_available() else "cpu"
         cur = {"stage": self.stage_name, "start_iteration": self._stage_start_iter,
                "iterations": self.current_learning_iteration - self._stage_start_iter,
                "seconds": self.train_seconds - self._stage_start_seconds,
-               "num_envs": int(self.env.num_envs), "device": dev,
+               "num_envs": int(self.env.num_envs), "device": self._device_name(),
                "robot_sha256": robot_files_sha256()}
         return self.stage_history + [cur]
 
@@ -105,9 +109,19 @@ class BadmintonRunner(OnPolicyRunner):
             print(f"[badminton_rl] note: this checkpoint was trained on robot files {trained_on}, "
                   f"these are {robot} (robots/humanoid21 changed); a new stage record starts",
                   flush=True)
-        # the same stage resumed on the same robot (a chunk of a long run) continues its
-        # record; a new stage, or the same one on changed robot files, starts a new one
-        if stages and stages[-1].get("stage") == self.stage_name and trained_on == robot:
+        # the same stage resumed on the same robot, card and world count (a chunk of a long
+        # run) continues its record; a new stage, or the same one on changed robot files, on
+        # another card or with another number of worlds, starts a new one (so that each record's
+        # device and num_envs hold for all of its iterations)
+        dev, n_envs = self._device_name(), int(self.env.num_envs)
+        last = stages[-1] if stages else {}
+        continues = last.get("stage") == self.stage_name and trained_on == robot
+        if continues and (last.get("device", dev), int(last.get("num_envs", n_envs))) != (dev, n_envs):
+            print(f"[badminton_rl] note: this checkpoint's {self.stage_name} ran on "
+                  f"{last.get('device')} with {last.get('num_envs')} worlds, this run on {dev} "
+                  f"with {n_envs}; a new stage record starts", flush=True)
+            continues = False
+        if continues:
             last = stages.pop()
             self._stage_start_iter = int(last["start_iteration"])
             self._stage_start_seconds = self.train_seconds - float(last["seconds"])

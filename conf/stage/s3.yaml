@@ -25,8 +25,9 @@ rewards:
   hit_stance: {weight: null}
   dof_torque_limit: {weight: -0.5}
   swing: {params: {sigma_p: 0.1, sigma_r: 1.0}}
-  # ours, not the paper's, off by default (weight null): speed along n* at the instant, paid
-  # linearly up to speed_goal (m/s) and in proportion to a tight precision kernel (sigma_p m^2,
-  # sigma_r rad), so a fast miss earns nothing. Turn it on with
-  # stage.rewards.hit_speed.weight=<w> (TRAINING.md "S3, run 4").
-  hit_speed: {weight: null, params: {speed_goal: 5.5, sigma_p: 0.01, sigma_r: 0.5}}
+  # ours, not the paper's: speed along n* at the instant, paid linearly up to speed_goal (m/s)
+  # and in proportion to a tight precision kernel (sigma_p m^2, sigma_r rad), so a fast miss
+  # earns nothing. On since session 39 (the shipped policy trained with it: swing 2.95 -> 4.60
+  # m/s against plain S3, TRAINING.md "S3, run 4"); stage.rewards.hit_speed.weight=null gives
+  # the paper's S3.
+  hit_speed: {weight: 4000.0, params: {speed_goal: 5.5, sigma_p: 0.01, sigma_r: 0.5}}

@@ -172,6 +172,13 @@ def test_truncated_checkpoint_clear_error(s1_run, tmp_path):
         load_checkpoint(garbage)
     with pytest.raises(CheckpointError, match="not found"):
         load_checkpoint(tmp_path / "missing.pt")
+    with pytest.raises(CheckpointError, match="folder without a model_last.pt"):
+        load_checkpoint(tmp_path)
+
+
+def test_a_run_folder_loads_as_its_last_checkpoint(s1_run):
+    out, summary = s1_run
+    assert load_checkpoint(out)["iter"] == summary["iteration"] == 2
 
 
 class _Evil:

@@ -15,6 +15,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from badminton_rl.cfgutil import to_plain
+from badminton_rl.rl.checkpoint import LAST_NAME
 
 # NVLink multicast stays off in NCCL, PyTorch and NVSHMEM: on shared multi-GPU hosts a program
 # using it can take the host's GPUs out of service. Forced, not defaulted.
@@ -86,7 +87,7 @@ def run(cfg: DictConfig, log_dir: str | None) -> dict:
     summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,
                "wall_s": wall, "env_steps_per_s_all_ranks": steps / max(wall, 1e-9),
                "world_size": world, "log_dir": log_dir, "rank": rank,
-               "checkpoint": os.path.join(log_dir, "model_last.pt") if log_dir else None}
+               "checkpoint": os.path.join(log_dir, LAST_NAME) if log_dir else None}
     print(f"[badminton_rl] done: {summary}", flush=True)
     return summary
 

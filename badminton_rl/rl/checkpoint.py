@@ -17,6 +17,7 @@ import torch
 from badminton_rl.fileio import torch_save_atomic
 
 FORMAT = "badminton_rl.checkpoint/1"
+LAST_NAME = "model_last.pt"  # what a training run writes last into its folder
 
 
 class CheckpointError(RuntimeError):
@@ -30,12 +31,12 @@ def save_atomic(obj: Any, path: str | os.PathLike) -> Path:
 def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = "cpu") -> dict:
     """Read a checkpoint with ``weights_only=True``; errors name the file and the problem.
 
-    A run folder (``hydra.run.dir`` of a training run) stands for its ``model_last.pt``."""
+    A run folder (``hydra.run.dir`` of a training run) stands for its ``LAST_NAME``."""
     path = Path(path)
     if path.is_dir():
-        if not (path / "model_last.pt").is_file():
-            raise CheckpointError(f"{path} is a folder without a model_last.pt (not a run folder?)")
-        path = path / "model_last.pt"
+        if not (path / LAST_NAME).is_file():
+            raise CheckpointError(f"{path} is a folder without a {LAST_NAME} (not a run folder?)")
+        path = path / LAST_NAME
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
     if path.stat().st_size == 0:

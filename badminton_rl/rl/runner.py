@@ -19,7 +19,7 @@ import time
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
-from badminton_rl.rl.checkpoint import check_obs_sizes, load_checkpoint, save_atomic
+from badminton_rl.rl.checkpoint import LAST_NAME, check_obs_sizes, load_checkpoint, save_atomic
 from badminton_rl.rl.episode_stats import EpisodeStats, NanFlags
 from badminton_rl.rl.rollout_timer import RolloutTimer
 from badminton_rl.sim.robot_spec import robot_files_sha256
@@ -207,6 +207,6 @@ class BadmintonRunner(OnPolicyRunner):
                       f"{done} iterations", flush=True)
                 break
         if self.logger.writer is not None:
-            self.save(os.path.join(self.logger.log_dir, "model_last.pt"))
+            self.save(os.path.join(self.logger.log_dir, LAST_NAME))
             self.logger.stop_logging_writer()
         return done

@@ -36,6 +36,16 @@ def test_missing_policy_file_is_a_clear_error(tmp_path):
         main(["--policy", str(tmp_path / "none.pt"), "--device", "cpu"])
 
 
+def test_policy_file_takes_an_export_folder(tmp_path):
+    from badminton_rl.rl.export import POLICY_NAME, policy_file
+
+    with pytest.raises(SystemExit, match="policy file not found"):
+        policy_file(tmp_path)  # a folder without a policy in it
+    (tmp_path / POLICY_NAME).write_bytes(b"")
+    assert policy_file(tmp_path) == tmp_path / POLICY_NAME
+    assert policy_file(tmp_path / POLICY_NAME) == tmp_path / POLICY_NAME
+
+
 def test_robot_mismatch_warns_only_for_another_robot():
     from badminton_rl.eval.__main__ import robot_mismatch
     from badminton_rl.sim.robot_spec import robot_files_sha256

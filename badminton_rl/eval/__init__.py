@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 __all__ = ["held_out_env", "held_out_overrides", "study_env_and_policy", "study_parser"]
 
@@ -32,7 +31,8 @@ def study_parser(description: str, *, worlds: int, stage: str = "s2") -> argpars
     export), ``--worlds``, ``--device``, ``--stage`` (whose conditions) and Hydra overrides of
     ``conf/train.yaml`` (positional). A tool adds its own options, then parses."""
     ap = argparse.ArgumentParser(description=description)
-    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--policy", default="policies/target_known/policy.pt",
+                    help="a TorchScript export, or the folder export wrote")
     ap.add_argument("--worlds", type=int, default=worlds)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--stage", default=stage)
@@ -46,7 +46,8 @@ def study_env_and_policy(a: argparse.Namespace):
     is built."""
     import torch
 
-    if not Path(a.policy).is_file():
-        raise SystemExit(f"policy file not found: {a.policy}")
+    from badminton_rl.rl.export import policy_file
+
+    path = policy_file(a.policy)
     env = held_out_env(a.stage, a.worlds, a.device, a.overrides)
-    return env, torch.jit.load(a.policy, map_location=env.device).eval()
+    return env, torch.jit.load(str(path), map_location=env.device).eval()

@@ -23,7 +23,7 @@ from pathlib import Path
 import torch
 
 from badminton_rl.eval import held_out_overrides
-from badminton_rl.rl.export import last_stage, read_metadata
+from badminton_rl.rl.export import last_stage, policy_file, read_metadata
 from badminton_rl.sim.robot_spec import robot_files_sha256
 from badminton_rl.train import compose_config
 
@@ -54,7 +54,8 @@ def eval_overrides(a: argparse.Namespace, n_envs: int, obs_variant: str | None) 
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--policy", default="policies/target_known/policy.pt",
+                    help="a TorchScript export, or the folder export wrote")
     ap.add_argument("--targets", type=int, default=1000)
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     ap.add_argument("--num-envs", type=int, default=None)
@@ -70,9 +71,7 @@ def main(argv: list[str] | None = None) -> dict:
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
 
-    path = Path(a.policy)
-    if not path.is_file():
-        raise SystemExit(f"policy file not found: {path}")
+    path = policy_file(a.policy)
     meta = read_metadata(path)
     mismatch = robot_mismatch(meta)
     if mismatch:

@@ -40,6 +40,20 @@ def actor_from_checkpoint(data: dict) -> MLPModel:
     return actor
 
 
+POLICY_NAME = "policy.pt"  # the TorchScript actor in an export folder
+
+
+def policy_file(path: str | os.PathLike) -> Path:
+    """The TorchScript policy a command line names: a file, or an export folder (the one
+    :func:`export` wrote) standing for its ``policy.pt``; a clear error when there is none."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / POLICY_NAME
+    if not path.is_file():
+        raise SystemExit(f"policy file not found: {path}")
+    return path
+
+
 def read_metadata(policy_path: str | os.PathLike) -> dict[str, Any]:
     """The ``metadata.json`` that :func:`export` wrote beside a policy file; ``{}`` when there
     is none (a policy from elsewhere)."""
@@ -67,7 +81,7 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jit = torch.jit.script(actor.as_jit().to("cpu"))
-    jit.save(str(out / "policy.pt"))
+    jit.save(str(out / POLICY_NAME))
     onnx_ok = True
     try:
         onnx_model = actor.as_onnx(verbose=False).to("cpu").eval()

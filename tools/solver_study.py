@@ -71,9 +71,10 @@ def record(worlds: int, steps: int, zero: bool, policy_path: str, overrides: lis
     """The env's trajectory: arrays ``(steps, worlds, n)`` of qpos, qvel, ctrl, warm start;
     ``noise`` > 0 adds Gaussian action noise of that std (1.0: a fresh PPO policy's)."""
     from badminton_rl.eval import held_out_env
+    from badminton_rl.rl.export import policy_file
 
+    policy = None if zero else torch.jit.load(str(policy_file(policy_path)), map_location="cpu").eval()
     env = held_out_env("s2", worlds, "cpu", overrides)
-    policy = None if zero else torch.jit.load(policy_path, map_location="cpu").eval()
     sim = env.sim
     import warp as wp
 
@@ -141,7 +142,8 @@ def summarise(run: dict, ref: dict, cap: int, batch: int) -> dict:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="policies/target_known/policy.pt")
+    ap.add_argument("--policy", default="policies/target_known/policy.pt",
+                    help="a TorchScript export, or the folder export wrote")
     ap.add_argument("--zero", action="store_true", help="zero actions instead of the policy")
     ap.add_argument("--noise", type=float, default=0.0,
                     help="add Gaussian action noise of this std (--zero --noise 1.0: a fresh "

@@ -46,6 +46,28 @@ def test_policy_file_takes_an_export_folder(tmp_path):
     assert policy_file(tmp_path / POLICY_NAME) == tmp_path / POLICY_NAME
 
 
+def test_action_noise_is_seeded_and_zero_is_the_policy_itself():
+    from badminton_rl.eval.hits import with_action_noise
+
+    policy = lambda obs: torch.zeros(obs.shape[0], 21)
+    assert with_action_noise(policy, 0.0) is policy
+    obs = torch.zeros(4000, 5)
+    a, b = with_action_noise(policy, 0.5, seed=3), with_action_noise(policy, 0.5, seed=3)
+    first = a(obs)
+    assert torch.equal(first, b(obs))  # the same seed: the same noise
+    assert not torch.equal(first, a(obs))  # a new draw each step
+    assert first.std().item() == pytest.approx(0.5, rel=0.02) and abs(first.mean().item()) < 0.01
+    with pytest.raises(ValueError, match=">= 0"):
+        with_action_noise(policy, -0.1)
+
+
+def test_negative_action_noise_is_a_clear_error():
+    from badminton_rl.eval.__main__ import main
+
+    with pytest.raises(SystemExit, match="action-noise"):
+        main(["--action-noise", "-1", "--device", "cpu"])
+
+
 def test_robot_mismatch_warns_only_for_another_robot():
     from badminton_rl.eval.__main__ import robot_mismatch
     from badminton_rl.sim.robot_spec import robot_files_sha256

@@ -64,9 +64,14 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--stage", default="s3")
     ap.add_argument("--recovery-s", type=float, default=2.0,
                     help="s each episode goes on after its last instant (fixed)")
+    ap.add_argument("--action-noise", type=float, default=0.0,
+                    help="std of Gaussian noise added to each action (action units; training "
+                         "explores with the actor's Policy/mean_std); 0: the deterministic actor")
     ap.add_argument("--out", default="outputs/eval.json")
     ap.add_argument("overrides", nargs="*")
     a = ap.parse_args(argv)
+    if a.action_noise < 0:
+        raise SystemExit(f"--action-noise must be >= 0, got {a.action_noise}")
 
     from badminton_rl.envs.badminton import BadmintonEnv
     from badminton_rl.envs.config import env_config_from_hydra
@@ -84,11 +89,12 @@ def main(argv: list[str] | None = None) -> dict:
     if want is not None and int(want) != have:
         raise SystemExit(f"policy expects a {want}-D observation, this env gives {have}-D")
     policy = torch.jit.load(str(path), map_location=env.device).eval()
-    from badminton_rl.eval.hits import evaluate
+    from badminton_rl.eval.hits import evaluate, with_action_noise
 
-    report = evaluate(env, policy, a.targets)
+    report = evaluate(env, with_action_noise(policy, a.action_noise), a.targets)
     report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
                    "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
+                   "action_noise": a.action_noise,
                    "recovery_s": env.cfg.schedule.recovery_s,
                    "robot_sha256": robot_files_sha256(), "robot_mismatch": mismatch,
                    "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
@@ -101,7 +107,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"falls per episode {report['falls_per_episode']:.3f} "
           f"({report['falls']}/{report['episodes_ended']}, "
           f"{report['falls_after_last_instant']} after the last instant), energy per hit "
-          f"{report['energy_per_hit_J']:.1f} J -> {a.out}", flush=True)
+          f"{report['energy_per_hit_J']:.1f} J"
+          + (f", action noise {a.action_noise:g}" if a.action_noise else "")
+          + f" -> {a.out}", flush=True)
     return report
 
 

@@ -42,6 +42,8 @@ def test_pool_adds_counts_and_weights_means_by_targets(load_tool):
     assert cmp.pool([one]) is one
     with pytest.raises(ValueError, match="stage conditions"):
         cmp.pool([one, _report(stage_conditions="s2", falls=0, episodes_ended=1)])
+    with pytest.raises(ValueError, match="action noise"):
+        cmp.pool([one, _report(action_noise=0.6, falls=0, episodes_ended=1)])
     # pooled sides compare only over the same datasets, in the same order
     other = cmp.pool([two, one])
     with pytest.raises(ValueError, match="dataset_seed"):

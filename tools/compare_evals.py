@@ -57,10 +57,13 @@ def pool(reports: list[dict]) -> dict:
     stages = {r.get("stage_conditions") for r in reports}
     if len(stages) > 1:
         raise ValueError(f"pooled reports differ in stage conditions: {sorted(map(str, stages))}")
+    noises = {r.get("action_noise", 0.0) for r in reports}
+    if len(noises) > 1:
+        raise ValueError(f"pooled reports differ in action noise: {sorted(noises)}")
     n = [r["targets"] for r in reports]
     out: dict = {"policy": ", ".join(dict.fromkeys(str(r.get("policy")) for r in reports)),
                  "dataset_seed": [r.get("dataset_seed") for r in reports], "targets": sum(n),
-                 "stage_conditions": stages.pop()}
+                 "stage_conditions": stages.pop(), "action_noise": noises.pop()}
     for path in BY_TARGETS:
         vals = [_get(r, path) for r in reports]
         if any(v is None for v in vals):

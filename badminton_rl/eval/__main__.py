@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> dict:
     policy = torch.jit.load(str(path), map_location=env.device).eval()
     from badminton_rl.eval.hits import evaluate, with_action_noise
 
-    report = evaluate(env, with_action_noise(policy, a.action_noise), a.targets)
+    report = evaluate(env, with_action_noise(policy, a.action_noise, device=env.device),
+                      a.targets)
     report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
                    "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
                    "action_noise": a.action_noise,

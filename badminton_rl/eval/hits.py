@@ -44,23 +44,21 @@ def _stats(x: torch.Tensor) -> dict[str, float]:
             "max": x.max().item()}
 
 
-def with_action_noise(policy, std: float, seed: int = 0):
+def with_action_noise(policy, std: float, seed: int = 0, device: str | torch.device = "cpu"):
     """``policy`` with Gaussian noise of ``std`` (in action units, like the actor's learned
     ``Policy/mean_std``) added to each action it returns: the actor as it explores in training.
-    The noise has its own generator seeded with ``seed``, so a noisy eval repeats exactly;
-    ``std`` 0 returns ``policy`` itself."""
+    The noise has its own generator on ``device`` (where the actions are), seeded with ``seed``,
+    so a noisy eval repeats exactly; ``std`` 0 returns ``policy`` itself."""
     if std < 0:
         raise ValueError(f"action noise std must be >= 0, got {std}")
     if std == 0:
         return policy
-    gen: list[torch.Generator] = []
+    gen = torch.Generator(device=device)
+    gen.manual_seed(seed)
 
     def noisy(obs: torch.Tensor) -> torch.Tensor:
         a = policy(obs)
-        if not gen:
-            gen.append(torch.Generator(device=a.device))
-            gen[0].manual_seed(seed)
-        return a + std * torch.randn(a.shape, generator=gen[0], device=a.device, dtype=a.dtype)
+        return a + std * torch.randn(a.shape, generator=gen, device=a.device, dtype=a.dtype)
 
     return noisy
 

@@ -1,0 +1,65 @@
+"""tools/graft_actor.py: an actor's parts taken from another checkpoint, the rest kept."""
+
+import pytest
+import torch
+
+
+def _ckpt(fill: float) -> dict:
+    actor = {
+        "obs_normalizer._mean": torch.full((1, 4), fill),
+        "obs_normalizer._var": torch.full((1, 4), fill),
+        "obs_normalizer.count": torch.tensor(int(fill)),
+        "distribution.std_param": torch.full((2,), fill),
+        "mlp.0.weight": torch.full((8, 4), fill), "mlp.0.bias": torch.full((8,), fill),
+        "mlp.2.weight": torch.full((8, 8), fill), "mlp.2.bias": torch.full((8,), fill),
+        "mlp.10.weight": torch.full((2, 8), fill), "mlp.10.bias": torch.full((2,), fill),
+    }
+    return {"actor_state_dict": actor, "critic_state_dict": {"w": torch.full((3,), fill)},
+            "iter": int(fill)}
+
+
+@pytest.mark.parametrize("parts, from_donor", [
+    (["normalizer"], {"obs_normalizer._mean", "obs_normalizer._var", "obs_normalizer.count"}),
+    (["output"], {"mlp.10.weight", "mlp.10.bias"}),  # the last layer by index, not by name order
+    (["hidden"], {"mlp.0.weight", "mlp.0.bias", "mlp.2.weight", "mlp.2.bias"}),
+    (["std", "output"], {"distribution.std_param", "mlp.10.weight", "mlp.10.bias"}),
+])
+def test_takes_only_the_named_parts(load_tool, parts, from_donor):
+    graft = load_tool("graft_actor")
+    base, donor = _ckpt(1.0), _ckpt(2.0)
+    out, taken = graft.graft(base, donor, parts)
+    assert set(taken) == from_donor
+    for k, v in out["actor_state_dict"].items():
+        want = donor if k in from_donor else base
+        assert torch.equal(v, want["actor_state_dict"][k]), k
+    assert out["iter"] == 1 and torch.equal(out["critic_state_dict"]["w"], torch.ones(3))
+    assert torch.equal(base["actor_state_dict"]["mlp.0.weight"], torch.ones(8, 4))  # base intact
+
+
+def test_all_parts_give_the_donors_actor(load_tool):
+    graft = load_tool("graft_actor")
+    donor = _ckpt(2.0)
+    out, _ = graft.graft(_ckpt(1.0), donor, list(graft.PARTS))
+    assert all(torch.equal(v, donor["actor_state_dict"][k])
+               for k, v in out["actor_state_dict"].items())
+
+
+def test_refuses_other_actors_and_unknown_parts(load_tool):
+    graft = load_tool("graft_actor")
+    other = _ckpt(2.0)
+    other["actor_state_dict"]["mlp.0.weight"] = torch.zeros(16, 4)
+    with pytest.raises(ValueError, match="shape at \\['mlp.0.weight'\\]"):
+        graft.graft(_ckpt(1.0), other, ["hidden"])
+    with pytest.raises(ValueError, match="unknown part"):
+        graft.graft(_ckpt(1.0), _ckpt(2.0), ["critic"])
+
+
+def test_cli_writes_a_checkpoint_that_loads(load_tool, tmp_path):
+    graft = load_tool("graft_actor")
+    torch.save(_ckpt(1.0), tmp_path / "a.pt")
+    torch.save(_ckpt(2.0), tmp_path / "b.pt")
+    assert graft.main([str(tmp_path / "a.pt"), str(tmp_path / "b.pt"), "--parts", "normalizer",
+                       "--out", str(tmp_path / "g.pt")]) == 0
+    g = torch.load(tmp_path / "g.pt", weights_only=True)
+    assert torch.equal(g["actor_state_dict"]["obs_normalizer._mean"], torch.full((1, 4), 2.0))
+    assert torch.equal(g["actor_state_dict"]["mlp.0.weight"], torch.ones(8, 4))

@@ -1,0 +1,85 @@
+"""Graft parts of one checkpoint's actor onto another's: where did a gain in training live?
+
+    python tools/graft_actor.py BASE.pt DONOR.pt --parts normalizer --out /tmp/graft.pt
+    python -m badminton_rl.export /tmp/graft.pt --out /tmp/pol_graft   # then badminton_rl.eval
+
+Writes a copy of BASE with the named parts of its actor taken from DONOR. The parts:
+``normalizer`` (the running observation mean and variance), ``hidden`` (the MLP's layers before
+the last), ``output`` (the last linear layer, the action mean) and ``std`` (the action noise,
+which a deterministic eval does not use). Both checkpoints must come from the same actor (the
+same keys and shapes), as consecutive checkpoints of one run do; the grafted network is only
+meaningful where they are close, e.g. a few hundred iterations apart at a small learning rate.
+The critic, optimizer, iteration and metadata stay BASE's. Used in session 42 to ask whether
+S3 run 6's gain (9767 -> 10339) was in the weights or in the observation normaliser
+(TRAINING.md, "Where run 6's gain lives").
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from badminton_rl.rl.checkpoint import load_checkpoint, save_atomic
+
+PARTS = ("normalizer", "hidden", "output", "std")
+
+
+def _linear_layers(actor: dict) -> list[str]:
+    """The MLP's linear-layer prefixes (``mlp.0``, ``mlp.2``, ...) in order."""
+    prefixes = {k.rsplit(".", 1)[0] for k in actor if k.startswith("mlp.") and k.endswith(".weight")}
+    return sorted(prefixes, key=lambda p: int(p.split(".")[1]))
+
+
+def part_of(key: str, output_layer: str) -> str | None:
+    """Which part an actor key belongs to, or None for a key no part names."""
+    if key.startswith("obs_normalizer."):
+        return "normalizer"
+    if key.startswith("distribution."):
+        return "std"
+    if key.startswith(output_layer + "."):
+        return "output"
+    if key.startswith("mlp."):
+        return "hidden"
+    return None
+
+
+def graft(base: dict, donor: dict, parts: list[str]) -> tuple[dict, list[str]]:
+    """BASE with the actor keys of ``parts`` from DONOR, and the keys that were taken."""
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        raise ValueError(f"unknown part(s) {unknown}; choose from {list(PARTS)}")
+    a, d = base["actor_state_dict"], donor["actor_state_dict"]
+    if a.keys() != d.keys():
+        raise ValueError(f"the actors differ in keys: {sorted(set(a) ^ set(d))}")
+    shapes = [k for k in a if a[k].shape != d[k].shape]
+    if shapes:
+        raise ValueError(f"the actors differ in shape at {shapes}")
+    output_layer = _linear_layers(a)[-1]
+    out = copy.deepcopy(base)
+    taken = [k for k in a if part_of(k, output_layer) in parts]
+    for k in taken:
+        out["actor_state_dict"][k] = d[k].clone()
+    return out, taken
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("base", help="checkpoint to copy")
+    ap.add_argument("donor", help="checkpoint whose actor parts are taken")
+    ap.add_argument("--parts", required=True, help=f"comma-separated, of {', '.join(PARTS)}")
+    ap.add_argument("--out", required=True, help="where to write the grafted checkpoint")
+    args = ap.parse_args(argv)
+    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
+    out, taken = graft(load_checkpoint(args.base), load_checkpoint(args.donor), parts)
+    save_atomic(out, args.out)
+    print(f"[graft] {args.out}: {args.base} with {len(taken)} actor tensors of {args.donor} "
+          f"({', '.join(parts)}): {', '.join(taken)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

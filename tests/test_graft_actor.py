@@ -63,3 +63,16 @@ def test_cli_writes_a_checkpoint_that_loads(load_tool, tmp_path):
     g = torch.load(tmp_path / "g.pt", weights_only=True)
     assert torch.equal(g["actor_state_dict"]["obs_normalizer._mean"], torch.full((1, 4), 2.0))
     assert torch.equal(g["actor_state_dict"]["mlp.0.weight"], torch.ones(8, 4))
+
+
+def test_blend_moves_along_the_change_and_keeps_counts_whole(load_tool):
+    graft = load_tool("graft_actor")
+    out, taken = graft.graft(_ckpt(1.0), _ckpt(3.0), ["all"], blend=0.5)
+    actor = out["actor_state_dict"]
+    assert len(taken) == len(actor)
+    assert torch.equal(actor["mlp.0.weight"], torch.full((8, 4), 2.0))  # the average
+    assert torch.equal(actor["obs_normalizer._mean"], torch.full((1, 4), 2.0))
+    assert actor["obs_normalizer.count"].item() == 3  # an integer: the donor's
+    out, _ = graft.graft(_ckpt(1.0), _ckpt(3.0), ["output"], blend=1.5)
+    assert torch.equal(out["actor_state_dict"]["mlp.10.bias"], torch.full((2,), 4.0))  # past B
+    assert torch.equal(out["actor_state_dict"]["mlp.0.bias"], torch.ones(8))

@@ -2,8 +2,12 @@
 
     python tools/graft_actor.py BASE.pt DONOR.pt --parts normalizer --out /tmp/graft.pt
     python -m badminton_rl.export /tmp/graft.pt --out /tmp/pol_graft   # then badminton_rl.eval
+    python tools/graft_actor.py A.pt B.pt --parts all --blend 0.5 --out /tmp/soup.pt
 
-Writes a copy of BASE with the named parts of its actor taken from DONOR. The parts:
+Writes a copy of BASE with the named parts of its actor taken from DONOR. ``--blend T`` takes
+BASE + T (DONOR - BASE) instead of DONOR's values (T = 1, the default, copies; 0.5 averages two
+runs branched from one checkpoint, a "model soup"; T > 1 goes on past DONOR along the change
+from BASE); integer tensors (the normaliser's sample count) are DONOR's at any T. The parts:
 ``normalizer`` (the running observation mean and variance), ``hidden`` (the MLP's layers before
 the last), ``output`` (the last linear layer, the action mean) and ``std`` (the action noise,
 which a deterministic eval does not use). Both checkpoints must come from the same actor (the
@@ -26,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from badminton_rl.rl.checkpoint import load_checkpoint, save_atomic
 
 PARTS = ("normalizer", "hidden", "output", "std")
+ALL = "all"  # every part
 
 
 def _linear_layers(actor: dict) -> list[str]:
@@ -47,8 +52,11 @@ def part_of(key: str, output_layer: str) -> str | None:
     return None
 
 
-def graft(base: dict, donor: dict, parts: list[str]) -> tuple[dict, list[str]]:
-    """BASE with the actor keys of ``parts`` from DONOR, and the keys that were taken."""
+def graft(base: dict, donor: dict, parts: list[str], blend: float = 1.0
+          ) -> tuple[dict, list[str]]:
+    """BASE with the actor keys of ``parts`` from DONOR (blended by ``blend``), and those keys."""
+    if ALL in parts:
+        parts = list(PARTS)
     unknown = sorted(set(parts) - set(PARTS))
     if unknown:
         raise ValueError(f"unknown part(s) {unknown}; choose from {list(PARTS)}")
@@ -62,7 +70,10 @@ def graft(base: dict, donor: dict, parts: list[str]) -> tuple[dict, list[str]]:
     out = copy.deepcopy(base)
     taken = [k for k in a if part_of(k, output_layer) in parts]
     for k in taken:
-        out["actor_state_dict"][k] = d[k].clone()
+        if blend == 1.0 or not d[k].is_floating_point():
+            out["actor_state_dict"][k] = d[k].clone()
+        else:
+            out["actor_state_dict"][k] = a[k] + blend * (d[k] - a[k])
     return out, taken
 
 
@@ -70,14 +81,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("base", help="checkpoint to copy")
     ap.add_argument("donor", help="checkpoint whose actor parts are taken")
-    ap.add_argument("--parts", required=True, help=f"comma-separated, of {', '.join(PARTS)}")
+    ap.add_argument("--parts", required=True,
+                    help=f"comma-separated, of {', '.join(PARTS)}, or {ALL}")
+    ap.add_argument("--blend", type=float, default=1.0,
+                    help="take BASE + BLEND (DONOR - BASE) (default 1: DONOR's values)")
     ap.add_argument("--out", required=True, help="where to write the grafted checkpoint")
     args = ap.parse_args(argv)
     parts = [p.strip() for p in args.parts.split(",") if p.strip()]
-    out, taken = graft(load_checkpoint(args.base), load_checkpoint(args.donor), parts)
+    out, taken = graft(load_checkpoint(args.base), load_checkpoint(args.donor), parts,
+                       args.blend)
     save_atomic(out, args.out)
     print(f"[graft] {args.out}: {args.base} with {len(taken)} actor tensors of {args.donor} "
-          f"({', '.join(parts)}): {', '.join(taken)}")
+          f"({', '.join(parts)}, blend {args.blend:g}): {', '.join(taken)}")
     return 0
 
 

@@ -76,3 +76,14 @@ def test_blend_moves_along_the_change_and_keeps_counts_whole(load_tool):
     out, _ = graft.graft(_ckpt(1.0), _ckpt(3.0), ["output"], blend=1.5)
     assert torch.equal(out["actor_state_dict"]["mlp.10.bias"], torch.full((2,), 4.0))  # past B
     assert torch.equal(out["actor_state_dict"]["mlp.0.bias"], torch.ones(8))
+
+
+def test_cli_names_a_missing_checkpoint(load_tool, tmp_path, capsys):
+    graft = load_tool("graft_actor")
+    torch.save(_ckpt(1.0), tmp_path / "a.pt")
+    with pytest.raises(SystemExit) as exc:
+        graft.main([str(tmp_path / "a.pt"), str(tmp_path / "nope.pt"), "--parts", "all",
+                    "--out", str(tmp_path / "g.pt")])
+    assert exc.value.code == 2
+    assert "checkpoint not found" in capsys.readouterr().err
+    assert not (tmp_path / "g.pt").exists()

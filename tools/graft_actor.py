@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from badminton_rl.rl.checkpoint import load_checkpoint, save_atomic
+from badminton_rl.rl.checkpoint import CheckpointError, load_checkpoint, save_atomic
 
 PARTS = ("normalizer", "hidden", "output", "std")
 ALL = "all"  # every part
@@ -88,8 +88,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="where to write the grafted checkpoint")
     args = ap.parse_args(argv)
     parts = [p.strip() for p in args.parts.split(",") if p.strip()]
-    out, taken = graft(load_checkpoint(args.base), load_checkpoint(args.donor), parts,
-                       args.blend)
+    try:
+        out, taken = graft(load_checkpoint(args.base), load_checkpoint(args.donor), parts,
+                           args.blend)
+    except (CheckpointError, ValueError) as exc:
+        ap.error(str(exc))
     save_atomic(out, args.out)
     print(f"[graft] {args.out}: {args.base} with {len(taken)} actor tensors of {args.donor} "
           f"({', '.join(parts)}, blend {args.blend:g}): {', '.join(taken)}")

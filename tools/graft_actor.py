@@ -33,10 +33,10 @@ PARTS = ("normalizer", "hidden", "output", "std")
 ALL = "all"  # every part
 
 
-def _linear_layers(actor: dict) -> list[str]:
-    """The MLP's linear-layer prefixes (``mlp.0``, ``mlp.2``, ...) in order."""
+def _output_layer(actor: dict) -> str:
+    """The prefix of the MLP's last linear layer (``mlp.6`` of ``mlp.0``, ``mlp.2``, ...)."""
     prefixes = {k.rsplit(".", 1)[0] for k in actor if k.startswith("mlp.") and k.endswith(".weight")}
-    return sorted(prefixes, key=lambda p: int(p.split(".")[1]))
+    return max(prefixes, key=lambda p: int(p.split(".")[1]))
 
 
 def part_of(key: str, output_layer: str) -> str | None:
@@ -66,7 +66,7 @@ def graft(base: dict, donor: dict, parts: list[str], blend: float = 1.0
     shapes = [k for k in a if a[k].shape != d[k].shape]
     if shapes:
         raise ValueError(f"the actors differ in shape at {shapes}")
-    output_layer = _linear_layers(a)[-1]
+    output_layer = _output_layer(a)
     out = copy.deepcopy(base)
     taken = [k for k in a if part_of(k, output_layer) in parts]
     for k in taken:

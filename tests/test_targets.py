@@ -150,3 +150,55 @@ def test_bad_recovery_is_a_clear_error():
     for bad in ((2.0, 1.0), (-0.1, 1.0), "long", (1.0,)):
         with pytest.raises(ValueError, match="recovery_s"):
             ScheduleConfig(recovery_s=bad).validate()
+
+
+def _move_speeds(sch: TargetSchedule) -> torch.Tensor:
+    """(n, K-1) speed each drawn move asks, computed here from the dataset, not by the schedule."""
+    xy = sch.ds.hit_pos[:, :2][sch.idx]  # (n, K, 2)
+    moved = (xy[:, 1:] - xy[:, :-1]).norm(dim=-1)
+    lead = torch.diff(sch.hit_step, dim=1).float() * sch.dt  # time between the two instants
+    return moved / lead
+
+
+def _drawn(ds, n: int, seed: int, **cfg) -> TargetSchedule:
+    sch = TargetSchedule(ds, n, 0.02, ScheduleConfig(recovery_s=1.0, **cfg), "cpu")
+    sch.resample(torch.ones(n, dtype=torch.bool), torch.Generator().manual_seed(seed))
+    return sch
+
+
+def test_fast_moves_are_drawn_at_the_share_asked(small_dataset_path):
+    ds = TargetDataset.load(small_dataset_path)
+    n = 4000
+    plain = _drawn(ds, n, seed=7)
+    # a threshold that a quarter of the dataset's own moves reach
+    thr = float(_move_speeds(plain).flatten().quantile(0.75))
+    base = (_move_speeds(plain) >= thr).float().mean()
+    assert 0.2 < base < 0.3
+    fast = _drawn(ds, n, seed=7, fast_move_share=1.0, fast_move_speed=thr)
+    # each favoured move is the first fast one of 8 draws: fast unless all 8 were slow
+    assert (_move_speeds(fast) >= thr).float().mean() > 1 - 0.75 ** 8 - 0.03
+    half = _drawn(ds, n, seed=7, fast_move_share=0.5, fast_move_speed=thr)
+    got = (_move_speeds(half) >= thr).float().mean()
+    expect = 0.5 * base + 0.5 * (1 - 0.75 ** 8)
+    assert abs(got - expect) < 0.04, (got, expect)
+    # the first target has no move before it: it is the uniform draw, as without the option
+    assert torch.equal(fast.idx[:, 0], plain.idx[:, 0])
+    # the schedule's spacing still follows the targets' own flights
+    assert torch.equal(torch.diff(fast.hit_step, dim=1), fast.flight_steps[fast.idx[:, 1:]])
+    # the schedule's own measure of a move agrees with the one above
+    got_speed = fast.move_speed(fast.idx[:, :-1], fast.idx[:, 1:])
+    assert torch.allclose(got_speed, _move_speeds(fast))
+
+
+def test_no_fast_move_share_draws_nothing_more(small_dataset_path):
+    ds = TargetDataset.load(small_dataset_path)
+    a = _drawn(ds, 16, seed=8)
+    b = _drawn(ds, 16, seed=8, fast_move_share=0.0, fast_move_speed=5.0, fast_move_candidates=3)
+    assert torch.equal(a.idx, b.idx) and torch.equal(a.hit_step, b.hit_step)
+
+
+def test_bad_fast_move_settings_are_clear_errors():
+    for key, bad in (("fast_move_share", 1.5), ("fast_move_share", -0.1),
+                     ("fast_move_speed", 0.0), ("fast_move_candidates", 0)):
+        with pytest.raises(ValueError, match=key):
+            ScheduleConfig(**{key: bad}).validate()

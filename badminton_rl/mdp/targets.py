@@ -32,6 +32,13 @@ class ScheduleConfig:
     # drawn uniformly per episode (on the control grid)
     recovery_s: float | tuple[float, float] = (1.0, 2.0)
     start_delay_s: tuple[float, float] = (0.0, 0.5)  # s before the first launch, uniform
+    # Fast moves, drawn more often (0: the dataset's own mix). Each of targets 2..K is, with
+    # probability ``fast_move_share``, the first of ``fast_move_candidates`` uniform draws whose
+    # move from the previous target asks at least ``fast_move_speed`` m/s (its horizontal
+    # distance over the flight's time to interception), or the fastest of them if none does.
+    fast_move_share: float = 0.0
+    fast_move_speed: float = 0.75
+    fast_move_candidates: int = 8
 
     def recovery_range(self) -> tuple[float, float]:
         r = self.recovery_s
@@ -53,6 +60,15 @@ class ScheduleConfig:
         lo, hi = self.start_delay_s
         if lo < 0 or hi < lo:
             raise ValueError(f"{where}.start_delay_s must be 0 <= low <= high, got {lo, hi}")
+        if not 0.0 <= self.fast_move_share <= 1.0:
+            raise ValueError(f"{where}.fast_move_share must be in [0, 1], "
+                             f"got {self.fast_move_share}")
+        if self.fast_move_speed <= 0:
+            raise ValueError(f"{where}.fast_move_speed must be > 0 m/s, "
+                             f"got {self.fast_move_speed}")
+        if self.fast_move_candidates < 1:
+            raise ValueError(f"{where}.fast_move_candidates must be >= 1, "
+                             f"got {self.fast_move_candidates}")
 
 
 class TargetSchedule:
@@ -90,6 +106,8 @@ class TargetSchedule:
         """Draw a fresh schedule for the worlds in ``mask`` (their episode clock restarts at 0)."""
         n, K = self.n, self.k_max
         idx = torch.randint(0, len(self.ds), (n, K), device=self.device, generator=generator)
+        if self.cfg.fast_move_share > 0:  # 0 draws nothing more: the random stream is unchanged
+            idx = self._favour_fast_moves(idx, generator)
         steps = self.flight_steps[idx]  # (n, K)
         lo, hi = self.cfg.start_delay_s
         delay = torch.rand(n, device=self.device, generator=generator) * (hi - lo) + lo
@@ -108,6 +126,27 @@ class TargetSchedule:
         self.launch_step.copy_(torch.where(m, launch, self.launch_step))
         self.active.masked_fill_(mask, 0)
         self.end_step.copy_(torch.where(mask, hit[:, -1] + recovery, self.end_step))
+
+    def move_speed(self, prev: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """The speed (m/s) the move from target ``prev`` to target ``idx`` asks: their horizontal
+        distance over the time between the two instants (flight ``idx``'s time to interception)."""
+        xy = self.ds.hit_pos[..., :2]
+        return (xy[idx] - xy[prev]).norm(dim=-1) / (self.flight_steps[idx].float() * self.dt)
+
+    def _favour_fast_moves(self, idx: torch.Tensor, generator: torch.Generator | None
+                           ) -> torch.Tensor:
+        """``idx`` (n, K) with some of targets 2..K redrawn as fast moves (ScheduleConfig)."""
+        cfg, (n, K), m = self.cfg, idx.shape, self.cfg.fast_move_candidates
+        favour = torch.rand(n, K, device=self.device, generator=generator) < cfg.fast_move_share
+        cand = torch.randint(0, len(self.ds), (n, K, m), device=self.device, generator=generator)
+        idx = idx.clone()
+        for k in range(1, K):  # in order: each move starts where the previous draw ended
+            speed = self.move_speed(idx[:, k - 1 : k].expand(n, m), cand[:, k])  # (n, m)
+            fast = speed >= cfg.fast_move_speed
+            pick = torch.where(fast.any(-1), fast.int().argmax(-1), speed.argmax(-1))
+            chosen = cand[:, k].gather(1, pick.unsqueeze(-1)).squeeze(-1)
+            idx[:, k] = torch.where(favour[:, k], chosen, idx[:, k])
+        return idx
 
     def skip_ahead(self, first: torch.Tensor) -> None:
         """Start each world's current episode at its target ``first`` (N,) in ``[0, K)``.

@@ -9,6 +9,9 @@ schedule:
   num_targets: 6
   recovery_s: [1.0, 2.0]   # s after the last instant, drawn per episode (a number: fixed)
   start_delay_s: [0.0, 0.5]
+  fast_move_share: 0.0     # share of targets 2-6 drawn as fast moves (0: the dataset's own mix)
+  fast_move_speed: 0.75    # m/s the move to such a target asks at least (distance / lead time)
+  fast_move_candidates: 8  # uniform draws it picks the first fast one from (else the fastest)
 termination:
   min_base_height: 0.40
   max_tilt: 1.0

@@ -89,7 +89,7 @@ def test_success_split_names_the_bound_a_hit_misses():
     assert success_split(torch.zeros(0), torch.zeros(0))["success_rate"] == 0.0
 
 
-def test_eval_holds_a_fixed_recovery_that_the_user_can_override():
+def test_eval_holds_a_fixed_recovery_and_the_dataset_mix_that_the_user_can_override():
     import argparse
 
     from badminton_rl.eval.__main__ import eval_overrides
@@ -99,8 +99,13 @@ def test_eval_holds_a_fixed_recovery_that_the_user_can_override():
                            recovery_s=2.0, overrides=[])
     cfg = compose_config(eval_overrides(a, 4, "target_known"))
     assert cfg.env.schedule.recovery_s == 2.0 and cfg.obs.variant == "target_known"
-    a.overrides = ["env.schedule.recovery_s=1.0"]
-    assert compose_config(eval_overrides(a, 4, None)).env.schedule.recovery_s == 1.0
+    # the held-out targets come in their own mix, even after a config that favours fast moves
+    from badminton_rl.eval import held_out_overrides
+    trained = compose_config(["env.schedule.fast_move_share=0.3", *held_out_overrides()])
+    assert cfg.env.schedule.fast_move_share == 0.0 == trained.env.schedule.fast_move_share
+    a.overrides = ["env.schedule.recovery_s=1.0", "env.schedule.fast_move_share=0.3"]
+    cfg = compose_config(eval_overrides(a, 4, None))
+    assert cfg.env.schedule.recovery_s == 1.0 and cfg.env.schedule.fast_move_share == 0.3
     a.recovery_s = -1.0
     with pytest.raises(SystemExit, match="recovery-s"):
         eval_overrides(a, 4, None)

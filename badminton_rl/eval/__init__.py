@@ -9,9 +9,11 @@ __all__ = ["held_out_env", "held_out_overrides", "study_env_and_policy", "study_
 
 def held_out_overrides(seed: int = 1, n_raw: int = 2_000_000) -> list[str]:
     """Hydra overrides for the held-out hit targets: a dataset generated with another seed than
-    training's (0), cached in ``data/`` under its own name."""
+    training's (0), cached in ``data/`` under its own name, drawn in its own mix (no fast moves
+    favoured, whatever the training config says)."""
     return [f"env.dataset.seed={seed}", f"env.dataset.n_raw={n_raw}",
-            f"env.dataset.path=data/targets_seed{seed}_n{n_raw}.pt"]
+            f"env.dataset.path=data/targets_seed{seed}_n{n_raw}.pt",
+            "env.schedule.fast_move_share=0.0"]
 
 
 def held_out_env(stage: str, num_envs: int, device: str, overrides=()):

@@ -84,6 +84,10 @@ def main(argv: list[str] | None = None) -> dict:
     n_envs = a.num_envs or (1024 if a.device.startswith("cuda") else 16)
     cfg = compose_config(eval_overrides(a, n_envs, meta.get("obs_variant")))
     env = BadmintonEnv(env_config_from_hydra(cfg))
+    fast_share = env.cfg.schedule.fast_move_share
+    if fast_share > 0:
+        print(f"[eval] warning: env.schedule.fast_move_share={fast_share} draws fast moves more "
+              "often than the dataset does: these are not the held-out targets' own mix", flush=True)
     want = (meta.get("obs_sizes") or {}).get("policy")
     have = int(env.get_observations()["policy"].shape[-1])
     if want is not None and int(want) != have:
@@ -96,7 +100,7 @@ def main(argv: list[str] | None = None) -> dict:
     report.update({"policy": str(path), "device": a.device, "num_envs": n_envs,
                    "stage_conditions": a.stage, "dataset_seed": a.dataset_seed,
                    "action_noise": a.action_noise,
-                   "recovery_s": env.cfg.schedule.recovery_s,
+                   "recovery_s": env.cfg.schedule.recovery_s, "fast_move_share": fast_share,
                    "robot_sha256": robot_files_sha256(), "robot_mismatch": mismatch,
                    "gpu": torch.cuda.get_device_name() if a.device.startswith("cuda") else "cpu"})
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)

@@ -46,6 +46,14 @@ def test_replay_end_to_end(env, tmp_path):
     export(tmp_path / "random.pt", tmp_path / "policy")
     policy = torch.jit.load(str(tmp_path / "policy" / "policy.pt"))
     meta = json.loads((tmp_path / "policy" / "metadata.json").read_text())
+    assert meta["graft"] is None  # a trained actor; a graft's record goes with its export:
+    ck = torch.load(tmp_path / "random.pt", weights_only=True)
+    ck["infos"]["graft"] = {"parts": ["all"], "blend": 0.5}
+    torch.save(ck, tmp_path / "soup.pt")
+    export(tmp_path / "soup.pt", tmp_path / "soup")
+    assert json.loads((tmp_path / "soup" / "metadata.json").read_text())["graft"]["blend"] == 0.5
+    weights = torch.load(tmp_path / "soup" / "checkpoint.pt", weights_only=True)
+    assert weights["infos"]["graft"]["parts"] == ["all"]
 
     robot = SimRobot()
     shuttle = MocapShuttle([6.5, -0.3, 1.0], [-18.0, -0.5, 13.0], t_launch=0.1,

@@ -63,6 +63,22 @@ def test_cli_writes_a_checkpoint_that_loads(load_tool, tmp_path):
     g = torch.load(tmp_path / "g.pt", weights_only=True)
     assert torch.equal(g["actor_state_dict"]["obs_normalizer._mean"], torch.full((1, 4), 2.0))
     assert torch.equal(g["actor_state_dict"]["mlp.0.weight"], torch.ones(8, 4))
+    rec = g["infos"]["graft"]
+    assert rec["base"] == str(tmp_path / "a.pt") and rec["donor"] == str(tmp_path / "b.pt")
+    assert (rec["base_iter"], rec["donor_iter"], rec["parts"], rec["blend"]) == (
+        1, 2, ["normalizer"], 1.0)
+
+
+def test_a_graft_of_a_graft_keeps_both_records(load_tool):
+    graft = load_tool("graft_actor")
+    donor = _ckpt(3.0)
+    donor["infos"] = {"stages": [{"stage": "s3", "iterations": 178, "seconds": 323.0}]}
+    first, _ = graft.graft(_ckpt(1.0), donor, ["all"], blend=0.5)
+    second, _ = graft.graft(first, _ckpt(2.0), ["all"], blend=1 / 3)
+    rec = second["infos"]["graft"]
+    assert rec["blend"] == pytest.approx(1 / 3) and rec["donor_iter"] == 2
+    assert rec["base_graft"]["donor_stages"] == donor["infos"]["stages"]
+    assert rec["base_graft"]["base_graft"] is None and rec["donor_graft"] is None
 
 
 def test_blend_moves_along_the_change_and_keeps_counts_whole(load_tool):

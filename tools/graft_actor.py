@@ -13,7 +13,10 @@ the last), ``output`` (the last linear layer, the action mean) and ``std`` (the 
 which a deterministic eval does not use). Both checkpoints must come from the same actor (the
 same keys and shapes), as consecutive checkpoints of one run do; the grafted network is only
 meaningful where they are close, e.g. a few hundred iterations apart at a small learning rate.
-The critic, optimizer, iteration and metadata stay BASE's. Used in session 42 to ask whether
+The critic, optimizer, iteration and metadata stay BASE's, plus a record of the graft
+(``infos.graft``: the two files and iterations, the parts, the blend, DONOR's stage records, and
+the records of earlier grafts in either), which ``python -m badminton_rl.export`` copies into a
+policy's metadata. Used in session 42 to ask whether
 S3 run 6's gain (9767 -> 10339) was in the weights or in the observation normaliser
 (TRAINING.md, "Where run 6's gain lives").
 """
@@ -74,6 +77,13 @@ def graft(base: dict, donor: dict, parts: list[str], blend: float = 1.0
             out["actor_state_dict"][k] = d[k].clone()
         else:
             out["actor_state_dict"][k] = a[k] + blend * (d[k] - a[k])
+    base_infos, donor_infos = base.get("infos") or {}, donor.get("infos") or {}
+    out.setdefault("infos", {})["graft"] = {
+        "parts": list(parts), "blend": float(blend),
+        "base_iter": int(base.get("iter", 0)), "donor_iter": int(donor.get("iter", 0)),
+        "donor_stages": copy.deepcopy(donor_infos.get("stages", [])),
+        "base_graft": copy.deepcopy(base_infos.get("graft")),
+        "donor_graft": copy.deepcopy(donor_infos.get("graft"))}
     return out, taken
 
 
@@ -93,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
                            args.blend)
     except (CheckpointError, ValueError) as exc:
         ap.error(str(exc))
+    out["infos"]["graft"].update(base=str(args.base), donor=str(args.donor))
     save_atomic(out, args.out)
     print(f"[graft] {args.out}: {args.base} with {len(taken)} actor tensors of {args.donor} "
           f"({', '.join(parts)}, blend {args.blend:g}): {', '.join(taken)}")

@@ -101,6 +101,7 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
         "iteration": int(data.get("iter", 0)),
         "train_seconds": infos.get("train_seconds"),
         "stages": infos.get("stages", []),
+        "graft": infos.get("graft"),  # tools/graft_actor.py's record (None for a trained actor)
         "onnx": onnx_ok,
         "source_checkpoint": str(checkpoint),
     })
@@ -108,7 +109,8 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
     if weights_copy:
         save_atomic({"actor_state_dict": data["actor_state_dict"], "iter": data.get("iter", 0),
                      "infos": {k: infos[k] for k in ("obs_sizes", "config", "num_actions",
-                                                     "stages", "deploy", "train_seconds")
+                                                     "stages", "deploy", "train_seconds",
+                                                     "graft")
                                if k in infos}}, out / "checkpoint.pt")
     return meta
 

@@ -92,6 +92,21 @@ def test_resume_on_changed_robot_files_starts_a_new_stage_record(s1_run, tmp_pat
     assert [s["robot_sha256"] for s in stages] == ["0123456789abcdef", robot_files_sha256()]
 
 
+def test_a_run_resumed_from_a_graft_passes_its_record_on(s1_run, tmp_path, small_dataset_path):
+    from badminton_rl.train import run
+
+    ck = load_checkpoint(s1_run[0] / "model_last.pt")
+    assert ck["infos"]["graft"] is None  # trained, no graft upstream
+    ck["infos"]["graft"] = {"blend": 0.5, "donor_stages": [{"stage": "s1", "seconds": 9.0}]}
+    torch.save(ck, tmp_path / "soup.pt")
+    run(compose_train(["stage=s1", "num_envs=8", "device=cpu", "max_iterations=1",
+                       f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
+                       "agent.num_steps_per_env=8", f"resume={tmp_path / 'soup.pt'}"]),
+        str(tmp_path / "run"))
+    infos = load_checkpoint(tmp_path / "run" / "model_last.pt")["infos"]
+    assert infos["graft"] == ck["infos"]["graft"]
+
+
 def test_resume_on_another_card_or_world_count_starts_a_new_stage_record(s1_run, tmp_path,
                                                                         small_dataset_path, capsys):
     from badminton_rl.train import run

@@ -101,7 +101,7 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
         "iteration": int(data.get("iter", 0)),
         "train_seconds": infos.get("train_seconds"),
         "stages": infos.get("stages", []),
-        "graft": infos.get("graft"),  # tools/graft_actor.py's record (None for a trained actor)
+        "graft": infos.get("graft"),  # tools/graft_actor.py's record (None: no graft upstream)
         "onnx": onnx_ok,
         "source_checkpoint": str(checkpoint),
     })

@@ -89,7 +89,9 @@ class BadmintonRunner(OnPolicyRunner):
                          "train_seconds": float(self.train_seconds),
                          "config": self.run_config, "stages": self._stages(),
                          "deploy": self.env.deploy_metadata()
-                         if hasattr(self.env, "deploy_metadata") else {}, **(infos or {})}
+                         if hasattr(self.env, "deploy_metadata") else {},
+                         # a graft (tools/graft_actor.py) this run descends from, passed on
+                         "graft": getattr(self, "graft", None), **(infos or {})}
         save_atomic(data, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
@@ -102,6 +104,7 @@ class BadmintonRunner(OnPolicyRunner):
         if hasattr(self.env, "load_state_dict") and infos.get("env"):
             self.env.load_state_dict(infos["env"])
         self.train_seconds = float(infos.get("train_seconds", 0.0))
+        self.graft = infos.get("graft")  # e.g. the donor's stages of a soup resumed from
         stages = list(infos.get("stages") or [])
         robot = robot_files_sha256()
         trained_on = stages[-1].get("robot_sha256", robot) if stages else robot

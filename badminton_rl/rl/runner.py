@@ -33,6 +33,7 @@ class BadmintonRunner(OnPolicyRunner):
         self.run_config: dict = {}  # the resolved config of this run (stored in checkpoints)
         self.stage_name = "unnamed"
         self.stage_history: list[dict] = []  # finished stages of the checkpoint we resumed
+        self.graft: dict | None = None  # tools/graft_actor.py's record of a resumed graft
         self._stage_start_iter = 0
         self._stage_start_seconds = 0.0
         self.episode_stats = EpisodeStats(self.logger, self.cfg["num_steps_per_env"])
@@ -90,8 +91,8 @@ class BadmintonRunner(OnPolicyRunner):
                          "config": self.run_config, "stages": self._stages(),
                          "deploy": self.env.deploy_metadata()
                          if hasattr(self.env, "deploy_metadata") else {},
-                         # a graft (tools/graft_actor.py) this run descends from, passed on
-                         "graft": getattr(self, "graft", None), **(infos or {})}
+                         "graft": self.graft,  # a graft this run descends from, passed on
+                         **(infos or {})}
         save_atomic(data, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
@@ -104,7 +105,7 @@ class BadmintonRunner(OnPolicyRunner):
         if hasattr(self.env, "load_state_dict") and infos.get("env"):
             self.env.load_state_dict(infos["env"])
         self.train_seconds = float(infos.get("train_seconds", 0.0))
-        self.graft = infos.get("graft")  # e.g. the donor's stages of a soup resumed from
+        self.graft = infos.get("graft")
         stages = list(infos.get("stages") or [])
         robot = robot_files_sha256()
         trained_on = stages[-1].get("robot_sha256", robot) if stages else robot

@@ -85,7 +85,7 @@ def test_update_matches_rsl_rl(desired_kl):
     ref, ours = _pair(desired_kl)
     a, b = _updates(ref, 3, "cpu"), _updates(ours, 3, "cpu")
     for (la, lra), (lb, lrb) in zip(a, b):
-        assert lb.keys() == la.keys()
+        assert set(lb) == set(la) | {"kl", "clip_fraction"}  # rsl-rl's losses, two diagnostics
         for k in la:
             assert lb[k] == pytest.approx(la[k], rel=1e-4, abs=1e-6), k
         assert lrb == pytest.approx(lra, rel=1e-5)
@@ -111,6 +111,39 @@ def test_update_matches_rsl_rl_in_its_other_settings(variant):
         assert lrb == pytest.approx(lra, rel=1e-5)
     for pa, pb in zip(_params(ref), _params(ours)):
         torch.testing.assert_close(pb, pa, rtol=1e-4, atol=1e-5)
+
+
+def _recording_kl(alg: PPO) -> list[float]:
+    """Record the mean KL of each of ``alg``'s mini-batch steps (rsl-rl computes it there)."""
+    seen, kl_fn = [], alg.actor.get_kl_divergence
+
+    def kl(old, new):
+        out = kl_fn(old, new)
+        seen.append(float(out.mean()))
+        return out
+    alg.actor.get_kl_divergence = kl
+    return seen
+
+
+@pytest.mark.parametrize("desired_kl", [0.01, 10.0])
+def test_update_reports_the_kl_that_rsl_rl_adapts_to_and_the_clipped_share(desired_kl):
+    ref, ours = _pair(desired_kl)
+    seen = _recording_kl(ref)
+    steps = 3 * 4  # num_learning_epochs x num_mini_batches
+    for k, ((_, _), (lb, _)) in enumerate(zip(_updates(ref, 3, "cpu"), _updates(ours, 3, "cpu"))):
+        kls = seen[k * steps:(k + 1) * steps]
+        assert lb["kl"] == pytest.approx(sum(kls) / steps, rel=1e-4, abs=1e-9)
+        assert 0.0 <= lb["clip_fraction"] <= 1.0
+    assert len(seen) == 3 * steps
+    if desired_kl == 10.0:  # the learning rate rose to 1e-2: the later updates leave the clip range
+        assert lb["kl"] > 0.0 and lb["clip_fraction"] > 0.0
+
+
+def test_clipped_share_is_zero_when_the_policy_cannot_move():
+    _, ours = _pair(0.01, schedule="fixed", learning_rate=0.0)
+    for losses, _ in _updates(ours, 2, "cpu"):
+        assert losses["clip_fraction"] == 0.0
+        assert losses["kl"] == pytest.approx(0.0, abs=1e-7)
 
 
 def test_the_update_moves_the_weights_and_the_rollout_is_cleared():

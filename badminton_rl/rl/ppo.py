@@ -10,7 +10,10 @@ update of 4 worlds takes as long as the one of 4096 worlds on an H200: ~0.15-0.2
 
 * the learning rate is a device tensor (``AdamW(fused=True)`` reads it there), adapted from the
   KL with ``torch.where`` exactly as rsl-rl's ``if``/``elif`` does (same thresholds and bounds);
-* the losses are summed on the device and read once at the end, with the learning rate;
+* the losses are summed on the device and read once at the end, with the learning rate, and
+  with two diagnostics rsl-rl does not return (``kl``: the mean KL the adaptive rate reads;
+  ``clip_fraction``: the share of samples outside the clip range), logged as ``Loss/kl`` and
+  ``Loss/clip_fraction``;
 * on CUDA (``cuda_graph=True``) the mini-batch steps (forward, KL, learning rate, losses,
   backward, gradient clipping, AdamW) are captured once as a CUDA graph and replayed with one
   launch per update; the first update runs eagerly on a side stream and is the graph's warm-up.
@@ -34,7 +37,10 @@ from badminton_rl.capture import no_gc_during_capture
 
 __all__ = ["SyncFreePPO"]
 
-_LOSSES = ("value", "surrogate", "entropy")
+# rsl-rl's three losses, then two diagnostics of each update (means over its mini-batch steps):
+# the KL between the rollout's policy and the policy before each step (what the adaptive learning
+# rate reads), and the share of samples whose probability ratio left the clip range
+_LOSSES = ("value", "surrogate", "entropy", "kl", "clip_fraction")
 _STOCK_FLAGS = {"fused": None, "foreach": None, "capturable": False}
 
 
@@ -175,9 +181,10 @@ class SyncFreePPO(PPO):
             values = self.critic(obs)
             params = tuple(self.actor.output_distribution_params)
             entropy = self.actor.output_entropy
+            with torch.no_grad():
+                kl_mean = self.actor.get_kl_divergence(old_params, params).mean()
             if self.desired_kl is not None and self.schedule == "adaptive":
-                with torch.no_grad():
-                    self._adapt_lr(self.actor.get_kl_divergence(old_params, params).mean())
+                self._adapt_lr(kl_mean)
             adv = torch.squeeze(advantages)
             ratio = torch.exp(log_prob - torch.squeeze(old_log_prob))
             surrogate = torch.max(-adv * ratio, -adv * torch.clamp(
@@ -194,8 +201,10 @@ class SyncFreePPO(PPO):
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         self.optimizer.step()
         with torch.no_grad():
+            clipped_share = ((ratio - 1.0).abs() > self.clip_param).float().mean()
             self._sums += torch.stack([value_loss.detach(), surrogate.detach(),
-                                       entropy.mean().detach()]).float()
+                                       entropy.mean().detach(), kl_mean.float(),
+                                       clipped_share]).float()
 
     def _update_normalizers(self) -> None:
         """rsl-rl's normaliser update, keeping each ``_std`` buffer at its address (rsl-rl

@@ -1,0 +1,68 @@
+"""tools/device_bg.sh on this machine (Warp's CPU device): a detached run outlives the shell that
+started it, collect brings back its newest checkpoint, events and log, stop ends it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "tools" / "device_bg.sh"
+
+
+def _bg(*args: str, env: dict) -> str:
+    out = subprocess.run(["bash", str(SCRIPT), *args], check=False, cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out.stdout
+
+
+@pytest.fixture
+def bg_env(tmp_path, small_dataset_path):
+    env = dict(os.environ, RUNS_DIR=str(tmp_path / "runs"), OUT=str(tmp_path / "out"),
+               DEVICE="cpu", PYTHON=sys.executable, NUM_ENVS="4", SAVE_INTERVAL="1")
+    (tmp_path / "out").mkdir()
+    return env, [f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
+                 "agent.num_steps_per_env=4"]
+
+
+def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
+    env, data = bg_env
+    # start returns at once; the run goes on in its own process session
+    said = _bg("start", "A", "s1", "10", "", *data, "max_iterations=3", env=env)
+    assert "started A" in said
+    said = _bg("collect", "300", "A", env=env)  # returns as soon as the run has ended
+    assert "A: ended, rc 0" in said, said
+    out = tmp_path / "out"
+    ck = torch.load(out / "A_model_last.pt", map_location="cpu", weights_only=True)
+    assert ck["iter"] == 3
+    assert list(out.glob("A_events.out.tfevents.*")) and (out / "train_A.log").is_file()
+    # the folder is the label's: a second start with the same label is refused
+    again = subprocess.run(["bash", str(SCRIPT), "start", "A", "s1", "1"], check=False, cwd=ROOT,
+                           env=env, capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and "exists" in again.stdout
+
+
+def test_collect_while_running_takes_the_newest_checkpoint_and_stop_ends_the_run(bg_env, tmp_path):
+    env, data = bg_env
+    _bg("start", "B", "s1", "10", "", *data, env=env)
+    runs = tmp_path / "runs" / "B"
+    deadline = time.time() + 300
+    while len(list(runs.glob("model_[0-9]*.pt"))) < 2 and time.time() < deadline:
+        time.sleep(2)
+    said = _bg("collect", "1", "B", env=env)
+    assert "B: running" in said, said
+    newest = max(int(p.stem.split("_")[1]) for p in runs.glob("model_[0-9]*.pt"))
+    ck = torch.load(tmp_path / "out" / "B_model_last.pt", map_location="cpu", weights_only=True)
+    assert ck["iter"] >= 2 and ck["iter"] <= newest
+    assert "stopped B" in _bg("stop", "B", env=env)
+    deadline = time.time() + 60
+    while "running" in (said := _bg("collect", "1", "B", env=env)) and time.time() < deadline:
+        time.sleep(1)
+    assert "B: gone" in said, said

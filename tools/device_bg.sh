@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Training that outlives a device call: one detached process per run, collected by later calls.
+#
+#   bash tools/device_bg.sh start LABEL STAGE MINUTES [RESUME] [extra hydra overrides...]
+#   bash tools/device_bg.sh collect SECONDS LABEL [LABEL ...]
+#   bash tools/device_bg.sh stop LABEL [LABEL ...]
+#
+# Why: tools/device_chunk.sh starts a new process in every call, and each start costs ~40-55 s
+# (imports, Warp modules, graph capture) and resets every world at once. The first rollouts after
+# such a start all come from the first seconds of an episode, and in S3 runs 7-8 the training
+# success fell to 0.02-0.2 after some of those starts and took up to ~80 iterations to come back
+# (TRAINING.md, "The chunk starts"). One process for the whole window starts once.
+#
+# start: launches `python -m badminton_rl.train stage=STAGE` (NUM_ENVS worlds, default 4096) in a
+#   new process session (setsid), which the device tool lets run on after the call returns, until
+#   MINUTES of wall time (max_minutes) or until the machine goes back. Its folder is
+#   /tmp/runs/LABEL (fixed, so that later calls find it; it must not exist yet); a checkpoint every
+#   SAVE_INTERVAL iterations (default 20; written atomically, so a listed one is complete).
+# collect: waits until SECONDS have passed or every named run has ended, then copies each run's
+#   newest checkpoint (model_last.pt once the run has ended, else the highest model_N.pt) as
+#   $OUT/LABEL_model_last.pt, its events and its log to $OUT, and prints each run's state. Call it
+#   in every device call while the runs train: the machine goes back after ~30 s without a call,
+#   and the runs with it. A fresh machine resumes from the returned copies (device_chunk.sh or
+#   start, with RESUME).
+# stop: ends the named runs (SIGTERM: no checkpoint is written; collect first).
+#
+# DEVICE=cpu PYTHON=.venv/bin/python NUM_ENVS=4 OUT=/tmp/o is a local dry run.
+set -euo pipefail
+cmd=${1:?"start|collect|stop"}; shift
+runs=${RUNS_DIR:-/tmp/runs}
+py=${PYTHON:-python}; device=${DEVICE:-cuda}
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
+
+newest_checkpoint() {  # LABEL: the run's newest complete checkpoint, or nothing
+  local dir=$runs/$1
+  if [[ -f $runs/$1.rc && -f $dir/model_last.pt ]]; then
+    echo "$dir/model_last.pt"; return
+  fi
+  find "$dir" -maxdepth 1 -name 'model_[0-9]*.pt' -printf '%f\n' 2>/dev/null \
+    | sed -n 's/^model_\([0-9]*\)\.pt$/\1/p' | sort -n | tail -1 | sed "s|.*|$dir/model_&.pt|"
+}
+
+alive() {  # LABEL: is its training process still there?
+  pgrep -f "hydra.run.dir=$runs/$1( |\$)" > /dev/null
+}
+
+case $cmd in
+  start)
+    label=${1:?label}; stage=${2:?stage}; minutes=${3:?minutes}; resume=${4:-}
+    shift $(( $# >= 4 ? 4 : $# ))
+    if [[ $device == cuda* ]]; then
+      test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
+    fi
+    dir=$runs/$label
+    if [[ -e $dir ]]; then echo "$dir exists: another label, or collect/stop that run"; exit 2; fi
+    mkdir -p "$runs"
+    args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000
+          max_minutes="$minutes" save_interval="${SAVE_INTERVAL:-20}" hydra.run.dir="$dir")
+    [[ -n $resume ]] && args+=(resume="$resume")
+    rm -f "$runs/$label.rc"
+    # the exit status goes to LABEL.rc once the run ends; the log to LABEL.log
+    setsid nohup bash -c '"$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1; echo $? > "$1.rc"' \
+      "$py" "$runs/$label" "${args[@]}" "$@" < /dev/null > /dev/null 2>&1 &
+    echo "started $label (pid $!): stage=$stage, $minutes min, folder $dir, log $runs/$label.log"
+    ;;
+  collect)
+    seconds=${1:?seconds}; shift
+    (( $# )) || { echo "name at least one label"; exit 2; }
+    dest=${OUT:?"set OUT (where the files go)"}
+    end=$(( $(date +%s) + seconds ))
+    while (( $(date +%s) < end )); do
+      running=0
+      for label in "$@"; do [[ ! -f $runs/$label.rc ]] && alive "$label" && running=1; done
+      (( running )) || break
+      sleep 5
+    done
+    for label in "$@"; do
+      dir=$runs/$label
+      if [[ ! -d $dir && ! -f $runs/$label.log ]]; then echo "$label: no such run"; continue; fi
+      if [[ -f $runs/$label.rc ]]; then state="ended, rc $(cat "$runs/$label.rc")"
+      elif alive "$label"; then state=running
+      else state="gone (stopped or killed; no exit status)"; fi
+      ck=$(newest_checkpoint "$label")
+      if [[ -n $ck ]]; then cp "$ck" "$dest/${label}_model_last.pt"; fi
+      for f in "$dir"/events.out.tfevents.*; do [[ -f $f ]] && cp "$f" "$dest/${label}_$(basename "$f")"; done
+      [[ -f $runs/$label.log ]] && cp "$runs/$label.log" "$dest/train_${label}.log"
+      it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 | awk '{print $3}')
+      echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"
+      grep -E "Hit/success_rate|done:|Error|error:" "$runs/$label.log" 2>/dev/null | tail -2 || true
+    done
+    ;;
+  stop)
+    for label in "$@"; do
+      if alive "$label"; then pkill -TERM -f "hydra.run.dir=$runs/$label( |\$)"; echo "stopped $label"
+      else echo "$label: not running"; fi
+    done
+    ;;
+  *) echo "unknown command $cmd (start, collect, stop)"; exit 2 ;;
+esac

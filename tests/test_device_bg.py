@@ -66,3 +66,20 @@ def test_collect_while_running_takes_the_newest_checkpoint_and_stop_ends_the_run
     while "running" in (said := _bg("collect", "1", "B", env=env)) and time.time() < deadline:
         time.sleep(1)
     assert "B: gone" in said, said
+
+
+def test_a_run_that_fails_before_its_first_iteration_is_still_reported(bg_env, tmp_path):
+    env, _ = bg_env
+    _bg("start", "C", "no_such_stage", "1", env=env)  # Hydra fails at once: no iteration logged
+    said = _bg("collect", "120", "C", "D", env=env)  # every label reported, the unknown one too
+    assert "C: ended, rc 1; at iteration ?; checkpoint none yet" in said, said
+    assert "D: no such run" in said
+    assert (tmp_path / "out" / "train_C.log").is_file()
+
+
+def test_a_missing_resume_checkpoint_is_refused_before_anything_starts(bg_env, tmp_path):
+    env, _ = bg_env
+    out = subprocess.run(["bash", str(SCRIPT), "start", "E", "s3", "1", "no/such/model.pt"],
+                         check=False, cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "resume checkpoint not found: no/such/model.pt" in out.stdout
+    assert not (tmp_path / "runs" / "E").exists()

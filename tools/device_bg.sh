@@ -36,6 +36,7 @@ newest_checkpoint() {  # LABEL: the run's newest complete checkpoint, or nothing
   if [[ -f $runs/$1.rc && -f $dir/model_last.pt ]]; then
     echo "$dir/model_last.pt"; return
   fi
+  [[ -d $dir ]] || return 0  # a run that failed before Hydra made its folder
   find "$dir" -maxdepth 1 -name 'model_[0-9]*.pt' -printf '%f\n' 2>/dev/null \
     | sed -n 's/^model_\([0-9]*\)\.pt$/\1/p' | sort -n | tail -1 | sed "s|.*|$dir/model_&.pt|"
 }
@@ -53,6 +54,11 @@ case $cmd in
     fi
     dir=$runs/$label
     if [[ -e $dir ]]; then echo "$dir exists: another label, or collect/stop that run"; exit 2; fi
+    if [[ -n $resume ]]; then
+      # the run's working directory is not this one's for long (Hydra): an absolute path
+      [[ -e $resume ]] || { echo "resume checkpoint not found: $resume"; exit 2; }
+      resume=$(realpath "$resume")
+    fi
     mkdir -p "$runs"
     args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000
           max_minutes="$minutes" save_interval="${SAVE_INTERVAL:-20}" hydra.run.dir="$dir")
@@ -84,7 +90,8 @@ case $cmd in
       if [[ -n $ck ]]; then cp "$ck" "$dest/${label}_model_last.pt"; fi
       for f in "$dir"/events.out.tfevents.*; do [[ -f $f ]] && cp "$f" "$dest/${label}_$(basename "$f")"; done
       [[ -f $runs/$label.log ]] && cp "$runs/$label.log" "$dest/train_${label}.log"
-      it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 | awk '{print $3}')
+      it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 \
+           | awk '{print $3}' || true)  # none yet, or a run that failed before its first
       echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"
       grep -E "Hit/success_rate|done:|Error|error:" "$runs/$label.log" 2>/dev/null | tail -2 || true
     done

@@ -32,13 +32,10 @@ class ActionEnsemble(torch.nn.Module):
         self.members = torch.nn.ModuleList(members)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        total = torch.zeros(0)
-        n = 0
+        actions: list[torch.Tensor] = []
         for m in self.members:
-            a = m(obs)
-            total = a if n == 0 else total + a
-            n += 1
-        return total / n
+            actions.append(m(obs))
+        return torch.stack(actions).mean(0)
 
 
 def build(paths: list[str], out: str) -> Path:

@@ -20,6 +20,7 @@ target's move it covered) and writes every instant's numbers as JSON. A diagnost
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -84,12 +85,10 @@ def footwork_summary(speed_needed: torch.Tensor, pelvis_peak: torch.Tensor,
     ok = ~torch.isnan(speed_needed)
     v, pk, cover, s = (speed_needed[ok], pelvis_peak[ok],
                        pelvis_moved[ok] / moved[ok].clamp_min(1e-6), success[ok])
-    idx = torch.bucketize(v, torch.tensor(edges, dtype=v.dtype), right=True)
+    idx, labels = bin_index(v, edges)
     rows = []
-    for b in range(len(edges) + 1):
-        lo = "-inf" if b == 0 else f"{edges[b - 1]:g}"
-        hi = "inf" if b == len(edges) else f"{edges[b]:g}"
-        row: dict = {"bin": f"[{lo}, {hi})"}
+    for b, label in enumerate(labels):
+        row: dict = {"bin": label}
         for name, sel in (("hits", s), ("misses", ~s)):
             m = (idx == b) & sel
             n = int(m.sum())
@@ -100,21 +99,27 @@ def footwork_summary(speed_needed: torch.Tensor, pelvis_peak: torch.Tensor,
     return rows
 
 
+def bin_index(values: torch.Tensor, edges: list[float]) -> tuple[torch.Tensor, list[str]]:
+    """The bin of each value (``edges`` inner edges; the first bin is ``< edges[0]``, the last
+    ``>= edges[-1]``, left-closed) and the bins' labels."""
+    idx = torch.bucketize(values, torch.tensor(edges, dtype=values.dtype), right=True)
+    bounds = ["-inf", *(f"{e:g}" for e in edges), "inf"]
+    return idx, [f"[{lo}, {hi})" for lo, hi in itertools.pairwise(bounds)]
+
+
 def binned(values: torch.Tensor, success: torch.Tensor, pos_err: torch.Tensor,
            edges: list[float]) -> list[dict]:
-    """Per bin of ``values`` (``edges`` inner edges; the first bin is ``< edges[0]``, the last
-    ``>= edges[-1]``): the count, the success rate and the mean position error. Values that are
-    NaN (e.g. the gap before an episode's first instant) are left out."""
+    """Per bin of ``values`` (:func:`bin_index`): the count, the success rate and the mean
+    position error. Values that are NaN (e.g. the gap before an episode's first instant) are
+    left out."""
     ok = ~torch.isnan(values)
     v, s, p = values[ok], success[ok].float(), pos_err[ok]
-    idx = torch.bucketize(v, torch.tensor(edges, dtype=v.dtype), right=True)
+    idx, labels = bin_index(v, edges)
     rows = []
-    for b in range(len(edges) + 1):
+    for b, label in enumerate(labels):
         m = idx == b
-        lo = "-inf" if b == 0 else f"{edges[b - 1]:g}"
-        hi = "inf" if b == len(edges) else f"{edges[b]:g}"
         n = int(m.sum())
-        rows.append({"bin": f"[{lo}, {hi})", "count": n,
+        rows.append({"bin": label, "count": n,
                      "success": float(s[m].mean()) if n else float("nan"),
                      "pos_err_mean": float(p[m].mean()) if n else float("nan")})
     return rows

@@ -16,6 +16,8 @@
 #   MINUTES of wall time (max_minutes) or until the machine goes back. Its folder is
 #   /tmp/runs/LABEL (fixed, so that later calls find it; it must not exist yet); a checkpoint every
 #   SAVE_INTERVAL iterations (default 20; written atomically, so a listed one is complete).
+#   Extra overrides come after the script's own, and Hydra takes the last value: `max_iterations=N`
+#   ends the run N iterations after its resume point (for runs compared at the same iteration).
 # collect: waits until SECONDS have passed or every named run has ended, then copies each run's
 #   newest checkpoint (model_last.pt once the run has ended, else the highest model_N.pt) as
 #   $OUT/LABEL_model_last.pt, its events and its log to $OUT, and prints each run's state. Call it

@@ -15,7 +15,8 @@ time), the racket's speed at the instant, the pelvis's top planar speed since th
 and how far it moved in the plane, and the instant's index in the episode (0 = first). It prints one
 table per quantity (success, mean position error and count per bin), a footwork summary (per bin of
 the speed the move asks, for hits and misses apart: the pelvis's mean top speed and the share of the
-target's move it covered) and writes every instant's numbers as JSON. A diagnostic: it says where the errors' tail comes from, not why.
+target's move it covered) and writes every instant's numbers as JSON. A diagnostic: it says where
+the errors' tail comes from, not why.
 """
 
 from __future__ import annotations

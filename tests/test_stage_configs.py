@@ -32,6 +32,7 @@ S3 = {k: v for k, v in S2.items()
                    "target_approach", "racket_approach", "hit_stance")}
 S3["dof_torque_limit"] = -0.5
 S3["hit_speed"] = 4000.0  # ours, on in S3 since session 39
+S3_APPROACH = {**S3, "target_approach": 15, "racket_approach": 100}  # S3 run 10's H
 
 TIGHT = {"sigma_p": 0.1, "sigma_r": 1.0, "sigma_v": 3.0}
 LOOSE = {"sigma_p": 2.0, "sigma_r": 8.0, "sigma_v": 3.0}
@@ -44,6 +45,7 @@ EXPECTED = {
     "s3_after_s1": (S3, "s1", True, False, TIGHT),
     "s2_scratch": (S2, None, False, True, LOOSE),
     "s12_only": (S2, "s2", False, False, TIGHT),
+    "s3_approach": (S3_APPROACH, "s2", True, False, TIGHT),
 }
 
 
@@ -81,6 +83,13 @@ def test_stage_lists_exactly_table_v(stages, name):
         m.set_params(curriculum.term, **curriculum.update(0))
     total = m.compute(MdpState.zeros(2))
     assert total.shape == (2,)
+
+
+def test_s3_approach_keeps_s2s_parameters(stages):
+    """The two terms s3_approach restores carry S2's parameters, not defaults of their own."""
+    for term in ("target_approach", "racket_approach"):
+        assert stages["s3_approach"].rewards[term].params == stages["s2"].rewards[term].params
+    assert stages["s3_approach"].rewards.hit_speed == stages["s3"].rewards.hit_speed
 
 
 def test_stages_are_deltas_not_copies():

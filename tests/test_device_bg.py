@@ -27,7 +27,7 @@ def _bg(*args: str, env: dict) -> str:
 def bg_env(tmp_path, small_dataset_path):
     env = dict(os.environ, RUNS_DIR=str(tmp_path / "runs"), OUT=str(tmp_path / "out"),
                DEVICE="cpu", PYTHON=sys.executable, NUM_ENVS="4", SAVE_INTERVAL="1")
-    (tmp_path / "out").mkdir()
+    # no $OUT folder made here: collect makes it (the device machine's exists, a dry run's may not)
     return env, [f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
                  "agent.num_steps_per_env=4"]
 

@@ -75,6 +75,7 @@ case $cmd in
     seconds=${1:?seconds}; shift
     (( $# )) || { echo "name at least one label"; exit 2; }
     dest=${OUT:?"set OUT (where the files go)"}
+    mkdir -p "$dest"
     end=$(( $(date +%s) + seconds ))
     while (( $(date +%s) < end )); do
       running=0

@@ -37,11 +37,19 @@ def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
     # start returns at once; the run goes on in its own process session
     said = _bg("start", "A", "s1", "10", "", *data, "max_iterations=3", env=env)
     assert "started A" in said
-    said = _bg("collect", "300", "A", env=env)  # returns as soon as the run has ended
+    # returns as soon as the run has ended; AVERAGE_FROM adds the mean of its actors from 2 on
+    said = _bg("collect", "300", "A", env=dict(env, AVERAGE_FROM="2"))
     assert "A: ended, rc 0" in said, said
     out = tmp_path / "out"
     ck = torch.load(out / "A_model_last.pt", map_location="cpu", weights_only=True)
     assert ck["iter"] == 3
+    mean = torch.load(out / "A_mean.pt", map_location="cpu", weights_only=True)
+    assert "mean of 2 actors" in said and mean["infos"]["graft"]["iters"] == [2, 3]
+    runs = tmp_path / "runs" / "A"
+    two = [torch.load(runs / f, map_location="cpu", weights_only=True)["actor_state_dict"]
+           for f in ("model_2.pt", "model_last.pt")]
+    w = "mlp.0.weight"
+    assert torch.allclose(mean["actor_state_dict"][w], (two[0][w] + two[1][w]) / 2)
     assert list(out.glob("A_events.out.tfevents.*")) and (out / "train_A.log").is_file()
     # the folder is the label's: a second start with the same label is refused
     again = subprocess.run(["bash", str(SCRIPT), "start", "A", "s1", "1"], check=False, cwd=ROOT,

@@ -23,7 +23,10 @@
 #   $OUT/LABEL_model_last.pt, its events and its log to $OUT, and prints each run's state. Call it
 #   in every device call while the runs train: the machine goes back after ~30 s without a call,
 #   and the runs with it. A fresh machine resumes from the returned copies (device_chunk.sh or
-#   start, with RESUME).
+#   start, with RESUME). With AVERAGE_FROM=N set, it also writes $OUT/LABEL_mean.pt, the mean of
+#   the run's actors in its checkpoints from iteration N on (tools/average_actors.py; one
+#   checkpoint alone is no mean, and then none is written): the deterministic policy swings
+#   between checkpoints, and a mean along the run smooths it (TRAINING.md, "S3, run 13").
 # stop: ends the named runs (SIGTERM: no checkpoint is written; collect first).
 #
 # DEVICE=cpu PYTHON=.venv/bin/python NUM_ENVS=4 OUT=/tmp/o is a local dry run.
@@ -93,6 +96,10 @@ case $cmd in
       if [[ -n $ck ]]; then cp "$ck" "$dest/${label}_model_last.pt"; fi
       for f in "$dir"/events.out.tfevents.*; do [[ -f $f ]] && cp "$f" "$dest/${label}_$(basename "$f")"; done
       [[ -f $runs/$label.log ]] && cp "$runs/$label.log" "$dest/train_${label}.log"
+      if [[ -n ${AVERAGE_FROM:-} && -d $dir ]]; then
+        "$py" tools/average_actors.py --run-dir "$dir" --from-iter "$AVERAGE_FROM" \
+          --out "$dest/${label}_mean.pt" 2>&1 | tail -1 || true
+      fi
       it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 \
            | awk '{print $3}' || true)  # none yet, or a run that failed before its first
       echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"

@@ -29,6 +29,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # graft_actor
+
+from graft_actor import PARTS, check_same_actor
 
 from badminton_rl.rl.checkpoint import CheckpointError, load_checkpoint, save_atomic
 
@@ -40,12 +43,10 @@ def mean_of(ckpts: list[dict]) -> dict:
     actors = [c["actor_state_dict"] for c in ckpts]
     keys = actors[0].keys()
     for i, a in enumerate(actors[1:], 1):
-        if a.keys() != keys:
-            diff = sorted(set(a) ^ set(keys))
-            raise ValueError(f"checkpoint {i}'s actor differs in keys: {diff}")
-        shapes = [k for k in keys if a[k].shape != actors[0][k].shape]
-        if shapes:
-            raise ValueError(f"checkpoint {i}'s actor differs in shape at {shapes}")
+        try:
+            check_same_actor(actors[0], a)
+        except ValueError as exc:
+            raise ValueError(f"checkpoint {i} against checkpoint 0: {exc}") from None
     newest = max(range(len(ckpts)), key=lambda i: int(ckpts[i].get("iter", 0)))
     out = copy.deepcopy(ckpts[newest])
     for k in keys:
@@ -54,7 +55,7 @@ def mean_of(ckpts: list[dict]) -> dict:
                 actors[0][k].dtype)
     others = [c for i, c in enumerate(ckpts) if i != newest]
     out.setdefault("infos", {})["graft"] = {
-        "parts": ["normalizer", "hidden", "output", "std"], "mean_of": len(ckpts),
+        "parts": list(PARTS), "mean_of": len(ckpts),
         "iters": [int(c.get("iter", 0)) for c in ckpts], "base_iter": int(out.get("iter", 0)),
         "base_graft": copy.deepcopy((ckpts[newest].get("infos") or {}).get("graft")),
         "member_stages": [copy.deepcopy((c.get("infos") or {}).get("stages", [])) for c in others],

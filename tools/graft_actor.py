@@ -55,6 +55,15 @@ def part_of(key: str, output_layer: str) -> str | None:
     return None
 
 
+def check_same_actor(a: dict, d: dict) -> None:
+    """ValueError unless the actor state dicts ``a`` and ``d`` have the same keys and shapes."""
+    if a.keys() != d.keys():
+        raise ValueError(f"the actors differ in keys: {sorted(set(a) ^ set(d))}")
+    shapes = [k for k in a if a[k].shape != d[k].shape]
+    if shapes:
+        raise ValueError(f"the actors differ in shape at {shapes}")
+
+
 def graft(base: dict, donor: dict, parts: list[str], blend: float = 1.0
           ) -> tuple[dict, list[str]]:
     """BASE with the actor keys of ``parts`` from DONOR (blended by ``blend``), and those keys."""
@@ -64,11 +73,7 @@ def graft(base: dict, donor: dict, parts: list[str], blend: float = 1.0
     if unknown:
         raise ValueError(f"unknown part(s) {unknown}; choose from {list(PARTS)}")
     a, d = base["actor_state_dict"], donor["actor_state_dict"]
-    if a.keys() != d.keys():
-        raise ValueError(f"the actors differ in keys: {sorted(set(a) ^ set(d))}")
-    shapes = [k for k in a if a[k].shape != d[k].shape]
-    if shapes:
-        raise ValueError(f"the actors differ in shape at {shapes}")
+    check_same_actor(a, d)
     output_layer = _output_layer(a)
     out = copy.deepcopy(base)
     taken = [k for k in a if part_of(k, output_layer) in parts]

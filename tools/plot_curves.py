@@ -61,10 +61,10 @@ def main(argv: list[str] | None = None) -> None:
     rows = (len(tags) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False)
     for ax, t in zip(axes.flat, tags):
-        for label, data in runs:
-            if data[t]:
+        for i, (label, data) in enumerate(runs):
+            if data[t]:  # one colour per run in every panel, also where another run lacks the tag
                 xs, ys = zip(*data[t])
-                ax.plot(xs, ys, lw=1.0, label=label or None)
+                ax.plot(xs, ys, lw=1.0, label=label or None, color=f"C{i % 10}")
         if a.run:
             ax.legend(fontsize=7)
         ax.set_title(t, fontsize=9)

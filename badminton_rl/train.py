@@ -86,6 +86,7 @@ def run(cfg: DictConfig, log_dir: str | None) -> dict:
     steps = n * int(cfg.agent.num_steps_per_env) * env.num_envs * world
     summary = {"iterations_run": n, "iteration": runner.current_learning_iteration,
                "wall_s": wall, "env_steps_per_s_all_ranks": steps / max(wall, 1e-9),
+               "train_seconds": runner.train_seconds, "wall_seconds": runner.wall_seconds,
                "world_size": world, "log_dir": log_dir, "rank": rank,
                "checkpoint": os.path.join(log_dir, LAST_NAME) if log_dir else None}
     print(f"[badminton_rl] done: {summary}", flush=True)

@@ -66,6 +66,38 @@ def test_s2_resumes_from_s1(s1_run, tmp_path, small_dataset_path):
     assert "Curriculum/sigma_p" in _tags(tmp_path)
 
 
+def test_the_loop_wall_clock_is_counted_and_continued_on_resume(s1_run, tmp_path,
+                                                                small_dataset_path):
+    """wall_seconds holds the loop's whole wall clock (train_seconds leaves logging, checkpoint
+    writes and a shared card's waits out), summed over resumes; a checkpoint from before the
+    count starts it at its own iteration, its past counted by the loop's timers."""
+    from badminton_rl.rl.checkpoint import save_atomic
+    from badminton_rl.train import run
+
+    out, summary = s1_run
+    first = load_checkpoint(out / "model_last.pt")["infos"]
+    assert first["wall_from_iter"] == 0
+    assert first["wall_seconds"] >= first["train_seconds"] > 0.0
+    assert summary["wall_seconds"] == pytest.approx(first["wall_seconds"])
+    base = ["stage=s1", "num_envs=8", "device=cpu", "max_iterations=1",
+            f"env.dataset.path={small_dataset_path}", "env.dataset.n_raw=100000",
+            "agent.num_steps_per_env=8"]
+    run(compose_train(base + [f"resume={out / 'model_last.pt'}"]), str(tmp_path / "a"))
+    resumed = load_checkpoint(tmp_path / "a" / "model_last.pt")["infos"]
+    assert resumed["wall_from_iter"] == 0
+    assert resumed["wall_seconds"] > first["wall_seconds"]
+    assert resumed["wall_seconds"] - first["wall_seconds"] >= (
+        resumed["train_seconds"] - first["train_seconds"])
+    old = load_checkpoint(out / "model_last.pt")  # as written before the count existed
+    del old["infos"]["wall_seconds"], old["infos"]["wall_from_iter"]
+    save_atomic(old, tmp_path / "old.pt")
+    run(compose_train(base + [f"resume={tmp_path / 'old.pt'}"]), str(tmp_path / "b"))
+    fromold = load_checkpoint(tmp_path / "b" / "model_last.pt")["infos"]
+    assert fromold["wall_from_iter"] == 2
+    assert fromold["wall_seconds"] - first["train_seconds"] >= (
+        fromold["train_seconds"] - first["train_seconds"]) > 0.0
+
+
 def _with_last_stage(run_dir: Path, dest: Path, **fields) -> Path:
     """A copy of the run's checkpoint whose last stage record says ``fields`` (another robot,
     another card)."""

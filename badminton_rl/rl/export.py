@@ -100,6 +100,8 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
         "config_hash": config_hash(infos.get("config") or {}),
         "iteration": int(data.get("iter", 0)),
         "train_seconds": infos.get("train_seconds"),
+        "wall_seconds": infos.get("wall_seconds"),  # None: trained before the loop's wall count
+        "wall_from_iter": infos.get("wall_from_iter"),
         "stages": infos.get("stages", []),
         "graft": infos.get("graft"),  # tools/graft_actor.py's record (None: no graft upstream)
         "onnx": onnx_ok,
@@ -110,7 +112,7 @@ def export(checkpoint: str | os.PathLike, out_dir: str | os.PathLike,
         save_atomic({"actor_state_dict": data["actor_state_dict"], "iter": data.get("iter", 0),
                      "infos": {k: infos[k] for k in ("obs_sizes", "config", "num_actions",
                                                      "stages", "deploy", "train_seconds",
-                                                     "graft")
+                                                     "wall_seconds", "wall_from_iter", "graft")
                                if k in infos}}, out / "checkpoint.pt")
     return meta
 

@@ -29,6 +29,11 @@ class BadmintonRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu"):
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.train_seconds = 0.0  # learning-loop wall time, summed over resumed runs
+        # the loop's whole wall clock (logging, checkpoints and any wait for a shared card in
+        # it, which train_seconds leaves out), summed over resumed runs from iteration
+        # wall_from_iter on; before it (a checkpoint older than this count) train_seconds' part
+        self.wall_seconds = 0.0
+        self.wall_from_iter = 0
         self.iteration_times: list[tuple[float, float]] = []  # (collect s, learn s) per iteration
         self.run_config: dict = {}  # the resolved config of this run (stored in checkpoints)
         self.stage_name = "unnamed"
@@ -88,6 +93,8 @@ class BadmintonRunner(OnPolicyRunner):
         data["infos"] = {"obs_sizes": self.obs_sizes(), "env": env_sd,
                          "num_actions": int(self.env.num_actions),
                          "train_seconds": float(self.train_seconds),
+                         "wall_seconds": float(self.wall_seconds),
+                         "wall_from_iter": int(self.wall_from_iter),
                          "config": self.run_config, "stages": self._stages(),
                          "deploy": self.env.deploy_metadata()
                          if hasattr(self.env, "deploy_metadata") else {},
@@ -105,6 +112,12 @@ class BadmintonRunner(OnPolicyRunner):
         if hasattr(self.env, "load_state_dict") and infos.get("env"):
             self.env.load_state_dict(infos["env"])
         self.train_seconds = float(infos.get("train_seconds", 0.0))
+        if "wall_seconds" in infos:
+            self.wall_seconds = float(infos["wall_seconds"])
+            self.wall_from_iter = int(infos.get("wall_from_iter", 0))
+        else:  # an older checkpoint: its past counts by the loop's timers, the wall clock from here
+            self.wall_seconds = self.train_seconds
+            self.wall_from_iter = self.current_learning_iteration
         self.graft = infos.get("graft")
         stages = list(infos.get("stages") or [])
         robot = robot_files_sha256()
@@ -162,6 +175,7 @@ class BadmintonRunner(OnPolicyRunner):
         start_it = self.current_learning_iteration
         total_it = start_it + num_learning_iterations
         done = 0
+        wall_mark = t0
         for it in range(start_it, total_it):
             start = time.time()
             timer = self.rollout_timer
@@ -202,7 +216,10 @@ class BadmintonRunner(OnPolicyRunner):
                             collect_time=collect_time, learn_time=learn_time,
                             loss_dict=loss_dict, learning_rate=self.alg.learning_rate,
                             action_std=self.alg.get_policy().output_std, rnd_weight=None)
-            out_of_time = max_minutes is not None and (time.time() - t0) / 60.0 >= max_minutes
+            now = time.time()  # the previous iteration's checkpoint write falls in this interval
+            self.wall_seconds += now - wall_mark
+            wall_mark = now
+            out_of_time = max_minutes is not None and (now - t0) / 60.0 >= max_minutes
             if self.logger.writer is not None and (
                     (it + 1) % self.cfg["save_interval"] == 0 or out_of_time):
                 self.save(os.path.join(self.logger.log_dir, f"model_{it + 1}.pt"))

@@ -51,6 +51,19 @@ def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
     w = "mlp.0.weight"
     assert torch.allclose(mean["actor_state_dict"][w], (two[0][w] + two[1][w]) / 2)
     assert list(out.glob("A_events.out.tfevents.*")) and (out / "train_A.log").is_file()
+    # KEEP_ITER copies one iteration's checkpoint; PACK_LOGS puts logs and events in one file
+    packed_out = tmp_path / "packed"
+    said = _bg("collect", "10", "A", env=dict(env, OUT=str(packed_out), KEEP_ITER="2",
+                                              PACK_LOGS="1"))
+    assert "packed 2 logs and event files" in said, said
+    assert torch.load(packed_out / "A_model_2.pt", map_location="cpu",
+                      weights_only=True)["iter"] == 2
+    assert sorted(p.name for p in packed_out.iterdir()) == ["A_model_2.pt", "A_model_last.pt",
+                                                            "logs.tgz"]
+    import tarfile
+    with tarfile.open(packed_out / "logs.tgz") as tar:
+        names = tar.getnames()
+    assert "train_A.log" in names and any(n.startswith("A_events.out.tfevents.") for n in names)
     # the folder is the label's: a second start with the same label is refused
     again = subprocess.run(["bash", str(SCRIPT), "start", "A", "s1", "1"], check=False, cwd=ROOT,
                            env=env, capture_output=True, text=True, timeout=60)

@@ -27,6 +27,10 @@
 #   the run's actors in its checkpoints from iteration N on (tools/average_actors.py; one
 #   checkpoint alone is no mean, and then none is written): the deterministic policy swings
 #   between checkpoints, and a mean along the run smooths it (TRAINING.md, "S3, run 13").
+#   KEEP_ITER=N also copies each run's model_N.pt, if it has one, as $OUT/LABEL_model_N.pt (a
+#   checkpoint for a comparison at equal compute, TRAINING.md "The curriculum ablations").
+#   PACK_LOGS=1 packs the copied logs and events into one $OUT/logs.tgz: the device tool brings
+#   back at most 8 files, and three runs' checkpoints, events and logs are 9.
 # stop: ends the named runs (SIGTERM: no checkpoint is written; collect first).
 #
 # DEVICE=cpu PYTHON=.venv/bin/python NUM_ENVS=4 OUT=/tmp/o is a local dry run.
@@ -96,6 +100,9 @@ case $cmd in
       if [[ -n $ck ]]; then cp "$ck" "$dest/${label}_model_last.pt"; fi
       for f in "$dir"/events.out.tfevents.*; do [[ -f $f ]] && cp "$f" "$dest/${label}_$(basename "$f")"; done
       [[ -f $runs/$label.log ]] && cp "$runs/$label.log" "$dest/train_${label}.log"
+      if [[ -n ${KEEP_ITER:-} && -f $dir/model_$KEEP_ITER.pt ]]; then
+        cp "$dir/model_$KEEP_ITER.pt" "$dest/${label}_model_$KEEP_ITER.pt"
+      fi
       if [[ -n ${AVERAGE_FROM:-} && -d $dir ]]; then
         "$py" tools/average_actors.py --run-dir "$dir" --from-iter "$AVERAGE_FROM" \
           --out "$dest/${label}_mean.pt" 2>&1 | tail -1 || true
@@ -105,6 +112,18 @@ case $cmd in
       echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"
       grep -E "Hit/success_rate|done:|Error|error:" "$runs/$label.log" 2>/dev/null | tail -2 || true
     done
+    if [[ -n ${PACK_LOGS:-} ]]; then
+      packed=()
+      for label in "$@"; do
+        for f in "$dest/train_$label.log" "$dest/${label}"_events.out.tfevents.*; do
+          [[ -f $f ]] && packed+=("$(basename "$f")")
+        done
+      done
+      if (( ${#packed[@]} )); then
+        tar czf "$dest/logs.tgz" -C "$dest" "${packed[@]}" && (cd "$dest" && rm -f "${packed[@]}")
+        echo "packed ${#packed[@]} logs and event files into $dest/logs.tgz"
+      fi
+    fi
     ;;
   stop)
     for label in "$@"; do

@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # graft_actor
 
 from graft_actor import PARTS, check_same_actor
 
-from badminton_rl.rl.checkpoint import CheckpointError, load_checkpoint, save_atomic
+from badminton_rl.rl.checkpoint import LAST_NAME, CheckpointError, load_checkpoint, save_atomic
 
 
 def mean_of(ckpts: list[dict]) -> dict:
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         ckpts = [load_checkpoint(p) for p in paths]
         if args.run_dir:
-            last = Path(args.run_dir) / "model_last.pt"
+            last = Path(args.run_dir) / LAST_NAME
             if last.is_file():
                 ck = load_checkpoint(last)
                 if not ckpts or int(ck.get("iter", 0)) > max(int(c.get("iter", 0)) for c in ckpts):

@@ -64,6 +64,16 @@ def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
     with tarfile.open(packed_out / "logs.tgz") as tar:
         names = tar.getnames()
     assert "train_A.log" in names and any(n.startswith("A_events.out.tfevents.") for n in names)
+    # a log or events file over GZIP_OVER bytes comes back gzipped (the tool's 16 MiB limit)
+    gz_out = tmp_path / "gz"
+    said = _bg("collect", "10", "A", env=dict(env, OUT=str(gz_out), GZIP_OVER="1"))
+    assert "gzipped train_A.log" in said and "gzipped A_events.out.tfevents." in said, said
+    assert not list(gz_out.glob("*.log")) and not list(gz_out.glob("*tfevents*[0-9]"))
+    import gzip
+    log_text = gzip.decompress((gz_out / "train_A.log.gz").read_bytes())
+    assert log_text == (tmp_path / "runs" / "A.log").read_bytes()
+    (ev,) = (tmp_path / "runs" / "A").glob("events.out.tfevents.*")
+    assert gzip.decompress((gz_out / f"A_{ev.name}.gz").read_bytes()) == ev.read_bytes()
     # the folder is the label's: a second start with the same label is refused
     again = subprocess.run(["bash", str(SCRIPT), "start", "A", "s1", "1"], check=False, cwd=ROOT,
                            env=env, capture_output=True, text=True, timeout=60)

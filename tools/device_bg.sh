@@ -30,7 +30,9 @@
 #   KEEP_ITER=N also copies each run's model_N.pt, if it has one, as $OUT/LABEL_model_N.pt (a
 #   checkpoint for a comparison at equal compute, TRAINING.md "The curriculum ablations").
 #   PACK_LOGS=1 packs the copied logs and events into one $OUT/logs.tgz: the device tool brings
-#   back at most 8 files, and three runs' checkpoints, events and logs are 9.
+#   back at most 8 files, and three runs' checkpoints, events and logs are 9. Without it, a copied
+#   log or events file over GZIP_OVER bytes (default 8 MiB) is gzipped in $OUT (FILE.gz): the tool
+#   brings back no file over 16 MiB, and one 26-minute run's events passed that in session 52.
 # stop: ends the named runs (SIGTERM: no checkpoint is written; collect first).
 #
 # DEVICE=cpu PYTHON=.venv/bin/python NUM_ENVS=4 OUT=/tmp/o is a local dry run.
@@ -112,6 +114,16 @@ case $cmd in
       echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"
       grep -E "Hit/success_rate|done:|Error|error:" "$runs/$label.log" 2>/dev/null | tail -2 || true
     done
+    if [[ -z ${PACK_LOGS:-} ]]; then  # one file over the tool's 16 MiB would not come back at all
+      for label in "$@"; do
+        for f in "$dest/train_$label.log" "$dest/${label}"_events.out.tfevents.*; do
+          [[ -f $f && ! $f == *.gz ]] || continue
+          if (( $(stat -c %s "$f") > ${GZIP_OVER:-8388608} )); then
+            gzip -f "$f" && echo "gzipped $(basename "$f") ($(stat -c %s "$f.gz") bytes)"
+          fi
+        done
+      done
+    fi
     if [[ -n ${PACK_LOGS:-} ]]; then
       packed=()
       for label in "$@"; do
@@ -124,6 +136,11 @@ case $cmd in
         echo "packed ${#packed[@]} logs and event files into $dest/logs.tgz"
       fi
     fi
+    for f in "$dest"/*; do  # say so now, not after the call, when the file is simply missing
+      if [[ -f $f ]] && (( $(stat -c %s "$f") > 16777216 )); then
+        echo "warning: $(basename "$f") is over 16 MiB; the device tool will not bring it back"
+      fi
+    done
     ;;
   stop)
     for label in "$@"; do

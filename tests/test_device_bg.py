@@ -108,6 +108,31 @@ def test_a_run_that_fails_before_its_first_iteration_is_still_reported(bg_env, t
     assert (tmp_path / "out" / "train_C.log").is_file()
 
 
+def test_a_run_started_after_another_resumes_from_its_end(bg_env, tmp_path):
+    env, data = bg_env
+    _bg("start", "F", "s1", "10", "", *data, "max_iterations=2", env=env)
+    said = _bg("start", "G", "s2", "10", "", *data, "max_iterations=1",
+               env=dict(env, AFTER="F"))
+    assert "waits for F to end" in said, said
+    said = _bg("collect", "400", "F", "G", env=env)
+    assert "F: ended, rc 0" in said and "G: ended, rc 0" in said, said
+    g = torch.load(tmp_path / "out" / "G_model_last.pt", map_location="cpu", weights_only=True)
+    f = torch.load(tmp_path / "runs" / "F" / "model_last.pt", map_location="cpu",
+                   weights_only=True)
+    assert f["iter"] == 2 and g["iter"] == 3  # G went on from F's end, one more iteration
+    assert [s["stage"] for s in g["infos"]["stages"]] == ["s1", "s2"]
+    # a run after one that failed trains nothing and says why; AFTER with RESUME is refused
+    _bg("start", "H", "no_such_stage", "1", env=env)
+    _bg("start", "I", "s1", "1", "", *data, env=dict(env, AFTER="H"))
+    said = _bg("collect", "120", "H", "I", env=env)
+    assert "H: ended, rc 1" in said and "I: ended, rc 3" in said, said
+    assert "nothing trained" in (tmp_path / "runs" / "I.log").read_text()
+    both = subprocess.run(["bash", str(SCRIPT), "start", "J", "s1", "1", "x.pt"], check=False,
+                          cwd=ROOT, env=dict(env, AFTER="F"), capture_output=True, text=True,
+                          timeout=60)
+    assert both.returncode == 2 and "give no RESUME" in both.stdout
+
+
 def test_a_missing_resume_checkpoint_is_refused_before_anything_starts(bg_env, tmp_path):
     env, _ = bg_env
     out = subprocess.run(["bash", str(SCRIPT), "start", "E", "s3", "1", "no/such/model.pt"],

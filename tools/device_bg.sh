@@ -18,6 +18,9 @@
 #   SAVE_INTERVAL iterations (default 20; written atomically, so a listed one is complete).
 #   Extra overrides come after the script's own, and Hydra takes the last value: `max_iterations=N`
 #   ends the run N iterations after its resume point (for runs compared at the same iteration).
+#   AFTER=OTHER (no RESUME): the new run waits for run OTHER to end and resumes from its
+#   model_last.pt, so that a stage switch inside one window costs no call (an S2 run ended by
+#   max_iterations, then S3 from its end); if OTHER fails, the new run ends with rc 3 untrained.
 # collect: waits until SECONDS have passed or every named run has ended, then copies each run's
 #   newest checkpoint (model_last.pt once the run has ended, else the highest model_N.pt) as
 #   $OUT/LABEL_model_last.pt, its events and its log to $OUT, and prints each run's state. Call it
@@ -65,6 +68,11 @@ case $cmd in
     fi
     dir=$runs/$label
     if [[ -e $dir ]]; then echo "$dir exists: another label, or collect/stop that run"; exit 2; fi
+    after=${AFTER:-}
+    if [[ -n $after ]]; then
+      [[ -z $resume ]] || { echo "AFTER=$after resumes from its end: give no RESUME"; exit 2; }
+      [[ -e $runs/$after.log ]] || { echo "AFTER=$after: no such run in $runs"; exit 2; }
+    fi
     if [[ -n $resume ]]; then
       # the run's working directory is not this one's for long (Hydra): an absolute path
       [[ -e $resume ]] || { echo "resume checkpoint not found: $resume"; exit 2; }
@@ -74,11 +82,25 @@ case $cmd in
     args=(stage="$stage" num_envs="${NUM_ENVS:-4096}" device="$device" max_iterations=100000
           max_minutes="$minutes" save_interval="${SAVE_INTERVAL:-20}" hydra.run.dir="$dir")
     [[ -n $resume ]] && args+=(resume="$resume")
+    [[ -n $after ]] && args+=(resume="$runs/$after/model_last.pt")
     rm -f "$runs/$label.rc"
-    # the exit status goes to LABEL.rc once the run ends; the log to LABEL.log
-    setsid nohup bash -c '"$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1; echo $? > "$1.rc"' \
+    : > "$runs/$label.log"  # at once, so that a run started AFTER this one finds it
+    # the exit status goes to LABEL.rc once the run ends; the log to LABEL.log. With AFTER, the
+    # process first waits for that run's exit status: rc 0 and its model_last.pt, or it gives up
+    # with rc 3 (in LABEL.rc, the reason in LABEL.log) and trains nothing.
+    AFTER_RC=${after:+$runs/$after.rc} setsid nohup bash -c '
+      if [[ -n $AFTER_RC ]]; then
+        echo "waiting for ${AFTER_RC%.rc} to end" > "$1.log"
+        while [[ ! -f $AFTER_RC ]]; do sleep 2; done
+        if [[ $(cat "$AFTER_RC") != 0 || ! -f ${AFTER_RC%.rc}/model_last.pt ]]; then
+          echo "AFTER: ${AFTER_RC%.rc} ended with rc $(cat "$AFTER_RC") or without model_last.pt;" \
+            "nothing trained" > "$1.log"; echo 3 > "$1.rc"; exit
+        fi
+      fi
+      "$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1; echo $? > "$1.rc"' \
       "$py" "$runs/$label" "${args[@]}" "$@" < /dev/null > /dev/null 2>&1 &
-    echo "started $label (pid $!): stage=$stage, $minutes min, folder $dir, log $runs/$label.log"
+    echo "started $label (pid $!): stage=$stage, $minutes min, folder $dir, log $runs/$label.log" \
+      "${after:+(waits for $after to end, then resumes from its model_last.pt)}"
     ;;
   collect)
     seconds=${1:?seconds}; shift

@@ -56,3 +56,25 @@ def test_s3_env_takes_s2s_last_sigmas_and_keeps_them_across_chunks(make_env):
     after_s1 = make_env(overrides=("stage=s3",))
     after_s1.load_state_dict({"iteration": 388, "curriculum": None})
     assert after_s1.rewards.params["swing"]["sigma_p"] == pytest.approx(0.1)
+
+
+def test_s3_with_the_curriculum_continues_s2s_level_and_tightens_on(make_env):
+    """s3_approach_tightening: an S2 checkpoint's curriculum level carries over (no frozen
+    inheritance), and the level keeps moving with the errors in S3."""
+    s2 = make_env(overrides=("stage=s2_scratch", "stage.curriculum.num_levels=18",
+                             "stage.curriculum.sigma_p=[2.0,0.009103]",
+                             "stage.curriculum.sigma_r=[8.0,0.18946]"))
+    s2.curriculum.level, s2.curriculum.progress = 8, 8 / 18
+    want = s2.curriculum.sigmas()
+    s3 = make_env(overrides=("stage=s3_approach_tightening",))
+    s3.load_state_dict(s2.state_dict())
+    assert s3.curriculum.level == 8 and s3.inherited_sigmas is None
+    assert s3.rewards.params["swing"]["sigma_p"] == pytest.approx(want["sigma_p"])
+    # errors far inside the level's kernel move it on, as in S2 (error mode)
+    for it in (s3.iteration, s3.iteration + 100):  # the first sets its origin; patience 20
+        s3.curriculum.update(it, pos_err=0.01, ori_err=0.05)
+    assert s3.curriculum.level > 8
+    # its own checkpoint resumes the same way (the next window)
+    again = make_env(overrides=("stage=s3_approach_tightening",))
+    again.load_state_dict(s3.state_dict())
+    assert again.curriculum.level == s3.curriculum.level

@@ -46,7 +46,10 @@ EXPECTED = {
     "s2_scratch": (S2, None, False, True, LOOSE),
     "s12_only": (S2, "s2", False, False, TIGHT),
     "s3_approach": (S3_APPROACH, "s2", True, False, TIGHT),
+    "s3_approach_tightening": (S3_APPROACH, "s2", True, True, TIGHT),
 }
+# the curricula's (sigma_p, sigma_r) ends: S2's, and the 18-level one of S2 runs 4-5
+CURRICULUM_ENDS = {"s3_approach_tightening": ((2.0, 0.009103), (8.0, 0.18946))}
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +82,8 @@ def test_stage_lists_exactly_table_v(stages, name):
     curriculum = SigmaCurriculum.from_stage(stage)
     assert (curriculum is not None) is has_curriculum
     if curriculum is not None:
-        assert curriculum.cfg.sigma_p == (2.0, 0.1) and curriculum.cfg.sigma_r == (8.0, 1.0)
+        ends = CURRICULUM_ENDS.get(name, ((2.0, 0.1), (8.0, 1.0)))
+        assert (curriculum.cfg.sigma_p, curriculum.cfg.sigma_r) == ends
         m.set_params(curriculum.term, **curriculum.update(0))
     total = m.compute(MdpState.zeros(2))
     assert total.shape == (2,)

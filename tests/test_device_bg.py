@@ -32,7 +32,7 @@ def bg_env(tmp_path, small_dataset_path):
                  "agent.num_steps_per_env=4"]
 
 
-def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
+def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path, load_tool):
     env, data = bg_env
     # start returns at once; the run goes on in its own process session
     said = _bg("start", "A", "s1", "10", "", *data, "max_iterations=3", env=env)
@@ -51,6 +51,18 @@ def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path):
     w = "mlp.0.weight"
     assert torch.allclose(mean["actor_state_dict"][w], (two[0][w] + two[1][w]) / 2)
     assert list(out.glob("A_events.out.tfevents.*")) and (out / "train_A.log").is_file()
+    # the log holds what the events hold (tools/plot_curves.py reads it when events are lost)
+    pc = load_tool("plot_curves")
+    from_log = pc.read_scalars([str(out / "train_A.log")])
+    from_events = pc.read_scalars([str(p) for p in out.glob("A_events.out.tfevents.*")])
+    unprinted = {"Loss/learning_rate", "Perf/collection_time", "Perf/learning_time",
+                 "Train/mean_reward/time", "Train/mean_episode_length/time"}
+    assert set(from_events) - set(from_log) <= unprinted and set(from_log) <= set(from_events)
+    assert sum(bool(v) for v in from_log.values()) > 20
+    for t in from_log:
+        assert [s for s, _ in from_log[t]] == [s for s, _ in from_events[t]], t
+        for (_, a), (_, b) in zip(from_log[t], from_events[t]):
+            assert a == pytest.approx(b, abs=0.006, rel=1e-3), t  # printed to 2-4 decimals
     # KEEP_ITER copies one iteration's checkpoint; PACK_LOGS puts logs and events in one file
     packed_out = tmp_path / "packed"
     said = _bg("collect", "10", "A", env=dict(env, OUT=str(packed_out), KEEP_ITER="2",

@@ -5,11 +5,17 @@
 
 Runs that branch from one checkpoint are overlaid, one line each, with ``--run LABEL PATH...``
 (repeated) instead of the positional paths.
+
+A path may also be a training log (``*.log`` or ``*.log.gz``: what the run printed, e.g.
+``tools/device_bg.sh``'s ``train_LABEL.log``), for when the event files were lost: rsl-rl prints
+every scalar it writes, and the log's lines are read back under the same tags.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
+import re
 from pathlib import Path
 
 import matplotlib
@@ -23,11 +29,58 @@ DEFAULT_TAGS = ["Train/mean_reward", "Train/mean_episode_length", "Episode/falls
                 "Perf/total_fps"]
 
 
+# rsl-rl's printed names -> the tags it writes (utils/logger.py); "key/x: v" is tag "key/x" as is
+_PRINTED = {"Mean reward": "Train/mean_reward", "Mean episode length": "Train/mean_episode_length",
+            "Mean action std": "Policy/mean_std", "Steps per second": "Perf/total_fps"}
+_ITERATION = re.compile(r"Learning iteration (\d+)/")
+_LINE = re.compile(r"^\s*([^:]+):\s+(-?[0-9.]+(?:e[-+]?\d+)?|nan|inf|-inf)\s*s?\s*$")
+
+
+def _printed_tag(name: str) -> str | None:
+    if "/" in name:
+        return name
+    if name in _PRINTED:
+        return _PRINTED[name]
+    if name.startswith("Mean ") and name.endswith(" loss"):
+        return f"Loss/{name[5:-5]}"
+    if name.startswith("Mean episode "):
+        return f"Episode/{name[13:]}"
+    return None
+
+
+def read_log(path: str | Path) -> dict[str, dict[int, float]]:
+    """``{tag: {step: value}}`` from a training log, the steps those of the event files."""
+    p = Path(path)
+    opener = gzip.open if p.suffix == ".gz" else open
+    out: dict[str, dict[int, float]] = {}
+    it = None
+    with opener(p, "rt", errors="replace") as f:
+        for line in f:
+            m = _ITERATION.search(line)
+            if m:
+                it = int(m.group(1))
+                continue
+            m = _LINE.match(line) if it is not None else None
+            if m and (tag := _printed_tag(m.group(1).strip())) is not None:
+                out.setdefault(tag, {})[it] = float(m.group(2))
+    return out
+
+
+def _is_log(path: str | Path) -> bool:
+    name = Path(path).name
+    return Path(path).is_file() and name.endswith((".log", ".log.gz"))
+
+
 def read_scalars(paths: list[str], tags: list[str] | None = None) -> dict[str, list[tuple[int, float]]]:
     """``{tag: [(step, value), ...]}`` joined over ``paths`` by step; every tag when ``tags`` is
     None."""
     out: dict[str, dict[int, float]] = {t: {} for t in tags or ()}
     for p in paths:
+        if _is_log(p):
+            for t, values in read_log(p).items():
+                if tags is None or t in tags:
+                    out.setdefault(t, {}).update(values)
+            continue
         ev = EventAccumulator(str(p), size_guidance={"scalars": 0})
         ev.Reload()
         have = set(ev.Tags()["scalars"])

@@ -2,6 +2,7 @@
 
 import pytest
 
+from badminton_rl.cfgutil import ConfigError
 from badminton_rl.envs.stage import inherited_sigmas
 from badminton_rl.rewards import SigmaCurriculum
 
@@ -78,3 +79,29 @@ def test_s3_with_the_curriculum_continues_s2s_level_and_tightens_on(make_env):
     again = make_env(overrides=("stage=s3_approach_tightening",))
     again.load_state_dict(s3.state_dict())
     assert again.curriculum.level == s3.curriculum.level
+
+
+def test_the_curriculum_starts_near_the_sigmas_of_a_checkpoint_without_one(make_env):
+    """s3_approach_tightening resumed from a plain S3 checkpoint (which holds the sigmas it
+    inherited, no curriculum state) starts at the nearest level, not at the loose end."""
+    s3 = make_env(overrides=("stage=s3",))
+    s3.load_state_dict(_s2_state(12))  # S3 holds level 12's sigmas
+    tight = make_env(overrides=("stage=s3_approach_tightening",))
+    assert tight.rewards.params["swing"]["sigma_p"] == pytest.approx(2.0)  # before the resume
+    tight.load_state_dict(s3.state_dict())
+    assert tight.curriculum.level == 12
+    assert tight.rewards.params["swing"]["sigma_p"] == pytest.approx(
+        s3.rewards.params["swing"]["sigma_p"])
+    # an S1 checkpoint (nothing to inherit) leaves the curriculum at its loose start
+    after_s1 = make_env(overrides=("stage=s3_approach_tightening",))
+    after_s1.load_state_dict({"iteration": 388, "curriculum": None})
+    assert after_s1.curriculum.level == 0
+
+
+def test_start_near_picks_the_nearest_level_in_log_space():
+    c = SigmaCurriculum(CUR)
+    assert c.start_near(2.0 * (0.009103 / 2.0) ** (5 / 18) * 1.1) == 5
+    assert c.start_near(100.0) == 0 and c.start_near(1e-6) == 18
+    assert c.progress == 1.0
+    with pytest.raises(ConfigError, match="iteration-mode"):
+        SigmaCurriculum({**CUR, "mode": "iteration"}).start_near(0.1)

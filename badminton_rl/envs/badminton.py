@@ -404,6 +404,22 @@ class BadmintonEnv(VecEnv):
             self._set_sigmas(self.curriculum.sigmas())
         elif self.curriculum is None and self._inherit_sigmas:
             self._inherit(sd)
+        elif self.curriculum is not None and self._inherit_sigmas:
+            self._curriculum_from_inherited(sd)
+
+    def _curriculum_from_inherited(self, sd: dict) -> None:
+        """A stage with a curriculum and ``inherit_sigmas`` resumed from a checkpoint without a
+        curriculum state (an S3 one): the curriculum starts at the level nearest the sigmas that
+        checkpoint trained with, not at its loose end."""
+        got = inherited_sigmas(sd)
+        if got is None or got[0] != self.curriculum.term or self.curriculum.cfg.mode == "iteration":
+            return
+        level = self.curriculum.start_near(got[1]["sigma_p"])
+        now = self.curriculum.sigmas()
+        self._set_sigmas(now)
+        print(f"[badminton_rl] {self.stage_name}: the curriculum starts at level {level} of "
+              f"{self.curriculum.cfg.num_levels} (sigma_p {now['sigma_p']:.4g}), the nearest to "
+              f"the resumed checkpoint's {got[1]['sigma_p']:.4g}", flush=True)
 
     def _inherit(self, sd: dict) -> None:
         """``inherit_sigmas``: the resumed checkpoint's last curriculum sigmas (or the ones it

@@ -26,12 +26,15 @@ Call once per learning iteration and hand the result to the manager::
     reward_manager.set_params(curriculum.term, **sigmas)
 
 ``state_dict()`` goes into the checkpoint, so a resumed S2 continues where it stopped. S1 has no
-curriculum; S3 has none either and fixes the swing sigmas at the tight values in its config.
+curriculum; S3 has none either and holds the swing sigmas where S2 left them (``inherit_sigmas``),
+except ``s3_approach_tightening``, which keeps S2's curriculum on (``start_near`` places it when
+the resumed checkpoint has sigmas but no curriculum state).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -133,6 +136,21 @@ class SigmaCurriculum:
                 self.last_step = iteration
             self.progress = self.level / c.num_levels
         return self.sigmas()
+
+    def start_near(self, sigma_p: float) -> int:
+        """Put a level mode at the level whose sigma_p is nearest ``sigma_p`` (in log space) and
+        return it: for a checkpoint without a curriculum state whose swing sigmas are known (an
+        S3 checkpoint, ``inherit_sigmas``), so that the schedule goes on from there instead of
+        from its loose end."""
+        c = self.cfg
+        if c.mode == "iteration":
+            raise ConfigError("start_near: an iteration-mode curriculum follows the iteration "
+                              "count, not a level")
+        dist = [abs(math.log(self._interp(c.sigma_p, lv / c.num_levels) / sigma_p))
+                for lv in range(c.num_levels + 1)]
+        self.level = dist.index(min(dist))
+        self.progress = self.level / c.num_levels
+        return self.level
 
     def _error_level(self, pos_err: float, ori_err: float) -> int:
         """The tightest level whose sigmas keep the typical hit on the kernel's slope."""

@@ -2,9 +2,11 @@
 # reached its tight end (the 2 h line, TRAINING.md "The 2 h line"). Without a curriculum, S3
 # holds the swing sigmas where the resumed S2 checkpoint left them (inherit_sigmas): right after
 # S2's tight end, as on the shipped line, but frozen loose after an early switch. Here a resume
-# from S2 (or from this stage) continues the curriculum's level, and the error mode tightens it
-# as the measured hit errors fall. The schedule is S2 runs 4-5's: S2's 10-level schedule extended
-# to 18 levels with the same per-level steps (sigma_p 2.0 * 0.05 ** 1.8 m^2 at the tight end).
+# from S2 (or from this stage) continues the curriculum's level, a resume from a plain S3
+# checkpoint starts it at the level nearest the sigmas that checkpoint held, and the error mode
+# tightens it as the measured hit errors fall. The schedule is S2 runs 4-5's: S2's 10-level
+# schedule extended to 18 levels with the same per-level steps (sigma_p 2.0 * 0.05 ** 1.8 m^2 at
+# the tight end).
 defaults:
   - s3_approach
   - _self_

@@ -24,6 +24,16 @@ def test_report_counts_whole_episodes(make_env):
     assert 0 <= rep["falls_after_last_instant"] <= rep["falls"]
     assert rep["env_steps"] % 3 == 0 and rep["env_steps"] <= 400 * 3
     assert 0.0 <= rep["success_rate"] <= 1.0
+    # the energy split: every joint once, the four groups cover all 21, and they add up
+    by_joint, by_group = rep["energy_per_hit_by_joint_J"], rep["energy_per_hit_by_group_J"]
+    assert list(by_joint) == list(env.info.joint_names) and len(by_joint) == 21
+    assert sorted(by_group) == ["left_arm", "legs", "racket_arm", "waist"]
+    assert rep["energy_per_hit_J"] > 0.0 and min(by_joint.values()) >= 0.0
+    assert sum(by_group.values()) == pytest.approx(rep["energy_per_hit_J"], rel=1e-5)
+    assert sum(by_joint.values()) == pytest.approx(rep["energy_per_hit_J"], rel=1e-5)
+    assert by_group["racket_arm"] == pytest.approx(
+        sum(v for k, v in by_joint.items() if k.startswith("right_") and "knee" not in k
+            and not k.startswith(("right_hip", "right_ankle"))))
     if rep["targets"]:
         assert rep["position_error_m"]["mean"] >= 0.0
         assert 0.0 <= rep["normal_error_rad"]["max"] <= torch.pi + 1e-6

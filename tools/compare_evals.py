@@ -6,7 +6,8 @@
 Prints each metric of report A (e.g. the S1+S2 policy, `stage=s12_only`) and B (the S3 policy)
 with B's change relative to A: success, the means of the position and normal errors, swing
 speed, falls per episode, and the energy and squared torque per hit (the acceptance asks B's
-energy and torque per hit to be lower; the paper reports about 20 % less). Refuses reports that
+energy and torque per hit to be lower; the paper reports about 20 % less), the energy also by
+group of joints where the reports have it (reports made before session 52 do not: "-"). Refuses reports that
 were not made on the same targets (dataset seed, target count, stage conditions), since their
 numbers would not compare. A comma-separated list on a side pools its reports (e.g. one policy
 on two held-out datasets, `--dataset-seed 1` and `2`): counts add up, rates and means are weighted
@@ -33,6 +34,10 @@ METRICS = (
     ("swing speed mean", ("swing_speed_mps", "mean"), "m/s", False),
     ("falls per episode", ("falls_per_episode",), "", True),
     ("energy per hit", ("energy_per_hit_J",), "J", True),
+    ("  legs", ("energy_per_hit_by_group_J", "legs"), "J", True),
+    ("  waist", ("energy_per_hit_by_group_J", "waist"), "J", True),
+    ("  left arm", ("energy_per_hit_by_group_J", "left_arm"), "J", True),
+    ("  racket arm", ("energy_per_hit_by_group_J", "racket_arm"), "J", True),
     ("torque^2 per hit", ("torque_sq_per_hit",), "(N m)^2", True),
 )
 SAME = ("dataset_seed", "targets", "stage_conditions")

@@ -112,7 +112,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"falls per episode {report['falls_per_episode']:.3f} "
           f"({report['falls']}/{report['episodes_ended']}, "
           f"{report['falls_after_last_instant']} after the last instant), energy per hit "
-          f"{report['energy_per_hit_J']:.1f} J"
+          f"{report['energy_per_hit_J']:.1f} J ("
+          + ", ".join(f"{g.replace('_', ' ')} {v:.1f}"
+                      for g, v in report["energy_per_hit_by_group_J"].items()) + ")"
           + (f", action noise {a.action_noise:g}" if a.action_noise else "")
           + f" -> {a.out}", flush=True)
     return report

@@ -4,7 +4,8 @@ Success at a scheduled instant: racket-centre position error < 0.10 m and racket
 < 0.2 rad. The report has the success rate, mean and percentiles of both errors, racket speed at
 impact (norm and along the target normal), falls per episode (and how many came after the
 episode's last instant), and energy (sum |tau * qd| dt) and
-torque (sum tau^2 dt) per hit, averaged over the whole run.
+torque (sum tau^2 dt) per hit, averaged over the whole run, the energy also per joint and per
+group of joints (legs, waist, left arm, racket arm): where S3's saving against S1+S2 is.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import time
 from typing import Any
 
 import torch
+
+from badminton_rl.sim import robot_spec
 
 #: the paper's hit success: position error below POS_TOL (m) and normal error below ORI_TOL (rad)
 POS_TOL = 0.10
@@ -33,6 +36,23 @@ def success_split(pos_err: torch.Tensor, ori_err: torch.Tensor) -> dict[str, flo
     return {"success_rate": hit_success(pos_err, ori_err).float().mean().item(),
             "position_ok_rate": p_ok.float().mean().item(),
             "normal_ok_rate": o_ok.float().mean().item()}
+
+
+#: the joint groups of the energy split, by joint name
+JOINT_GROUPS: dict[str, tuple[str, ...]] = {
+    "legs": robot_spec.LEG_JOINTS,
+    "waist": robot_spec.WAIST_JOINTS,
+    "left_arm": tuple(j for j in robot_spec.ARM_JOINTS if j not in robot_spec.RACKET_ARM_JOINTS),
+    "racket_arm": robot_spec.RACKET_ARM_JOINTS,
+}
+
+
+def energy_split(per_joint: torch.Tensor, names: list[str], hits: int) -> dict[str, dict]:
+    """Energy per hit per joint and per group (``JOINT_GROUPS``) from the run's energy per joint
+    (J, in the env's joint order ``names``); a joint of no group is reported alone."""
+    per_hit = {n: float(v) / max(hits, 1) for n, v in zip(names, per_joint.tolist())}
+    groups = {g: sum(per_hit[j] for j in js if j in per_hit) for g, js in JOINT_GROUPS.items()}
+    return {"energy_per_hit_by_joint_J": per_hit, "energy_per_hit_by_group_J": groups}
 
 
 def _stats(x: torch.Tensor) -> dict[str, float]:
@@ -73,7 +93,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
     dev = env.device
     obs = env.get_observations()
     pos, ori, speed, speed_n = [], [], [], []
-    energy = torch.zeros((), device=dev)
+    energy = torch.zeros(env.num_actions, device=dev)  # per joint, summed at the end
     torque = torch.zeros((), device=dev)
     episodes = falls = invalid = falls_after_last = 0
     steps, hits = 0, 0
@@ -87,7 +107,7 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         last = env.hitlog.last
         m = last["mask"]
         s = env.step_state
-        energy += (s.robot.joint_torque * s.robot.joint_vel).abs().sum() * env.dt
+        energy += (s.robot.joint_torque * s.robot.joint_vel).abs().sum(0) * env.dt
         torque += s.robot.joint_torque.square().sum() * env.dt
         if m.any():
             pos.append(last["pos_err"][m])
@@ -121,7 +141,8 @@ def evaluate(env, policy, n_targets: int, max_steps: int | None = None,
         # falls once the episode's last instant has passed (in the recovery before its time-out)
         "falls_after_last_instant": falls_after_last,
         "invalid_physics_resets": invalid,
-        "energy_per_hit_J": energy.item() / max(hits, 1),
+        "energy_per_hit_J": energy.sum().item() / max(hits, 1),
+        **energy_split(energy.cpu(), list(env.info.joint_names), hits),
         "torque_sq_per_hit": torque.item() / max(hits, 1),
         "env_steps": steps * env.num_envs,
         "wall_s": time.perf_counter() - t0,

@@ -3,19 +3,18 @@
     python tools/compare_evals.py outputs/eval_s12.json outputs/eval_s3.json [--out cmp.json]
     python tools/compare_evals.py a_seed1.json,a_seed2.json b_seed1.json,b_seed2.json
 
-Prints each metric of report A (e.g. the S1+S2 policy, `stage=s12_only`) and B (the S3 policy)
-with B's change relative to A: success, the means of the position and normal errors, swing
-speed, falls per episode, and the energy and squared torque per hit (the acceptance asks B's
-energy and torque per hit to be lower; the paper reports about 20 % less), the energy also by
-group of joints where the reports have it (reports made before session 52 do not: "-"). Refuses reports that
-were not made on the same targets (dataset seed, target count, stage conditions), since their
-numbers would not compare. A comma-separated list on a side pools its reports (e.g. one policy
-on two held-out datasets, `--dataset-seed 1` and `2`): counts add up, rates and means are weighted
-by the targets (falls by the episodes); the two sides must list the same datasets in the same
-order. The success difference is printed with its standard error (the two sides counted as
-independent samples; they share the targets, and where that makes their hits correlate, as hard
-targets do, the true error is smaller), and the falls as counts.
-"""
+Prints each metric of report A (e.g. the S1+S2 policy, `stage=s12_only`) and B (the S3 policy) with
+B's change relative to A: success, the means of the position and normal errors, swing speed, falls
+per episode, and the energy and squared torque per hit (the acceptance asks B's energy and torque
+per hit to be lower; the paper reports about 20 % less), the energy also by group of joints where
+the reports have it (reports made before session 52 do not: "-"). Refuses reports that were not made
+on the same targets (dataset seed, target count, stage conditions), since their numbers would not
+compare. A comma-separated list on a side pools its reports (e.g. one policy on two held-out
+datasets, `--dataset-seed 1` and `2`): counts add up, rates and means are weighted by the targets
+(falls by the episodes); the two sides must list the same datasets in the same order. The success
+difference is printed with its standard error (the two sides counted as independent samples; they
+share the targets, and where that makes their hits correlate, as hard targets do, the true error is
+smaller), and the falls as counts. """
 
 from __future__ import annotations
 

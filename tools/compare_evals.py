@@ -14,7 +14,8 @@ datasets, `--dataset-seed 1` and `2`): counts add up, rates and means are weight
 (falls by the episodes); the two sides must list the same datasets in the same order. The success
 difference is printed with its standard error (the two sides counted as independent samples; they
 share the targets, and where that makes their hits correlate, as hard targets do, the true error is
-smaller), and the falls as counts. """
+smaller), and the falls as counts.
+"""
 
 from __future__ import annotations
 

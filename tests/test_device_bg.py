@@ -139,6 +139,17 @@ def test_a_run_started_after_another_resumes_from_its_end(bg_env, tmp_path):
     said = _bg("collect", "120", "H", "I", env=env)
     assert "H: ended, rc 1" in said and "I: ended, rc 3" in said, said
     assert "nothing trained" in (tmp_path / "runs" / "I.log").read_text()
+    assert "AFTER: " in said and "nothing trained" in said  # collect prints the reason
+    # a run stopped (no exit status) ends the wait too, and a start AFTER it is refused
+    _bg("start", "K", "s1", "10", "", *data, env=env)
+    _bg("start", "M", "s1", "1", "", *data, env=dict(env, AFTER="K"))
+    assert "stopped K" in _bg("stop", "K", env=env)
+    said = _bg("collect", "120", "M", env=env)
+    assert "M: ended, rc 3" in said and "gone without an exit status" in said, said
+    late = subprocess.run(["bash", str(SCRIPT), "start", "N", "s1", "1", ""], check=False,
+                          cwd=ROOT, env=dict(env, AFTER="K"), capture_output=True, text=True,
+                          timeout=60)
+    assert late.returncode == 2 and "gone without an exit status" in late.stdout
     both = subprocess.run(["bash", str(SCRIPT), "start", "J", "s1", "1", "x.pt"], check=False,
                           cwd=ROOT, env=dict(env, AFTER="F"), capture_output=True, text=True,
                           timeout=60)

@@ -81,7 +81,7 @@ def test_s3_with_the_curriculum_continues_s2s_level_and_tightens_on(make_env):
     assert again.curriculum.level == s3.curriculum.level
 
 
-def test_the_curriculum_starts_near_the_sigmas_of_a_checkpoint_without_one(make_env):
+def test_the_curriculum_starts_near_the_sigmas_of_a_checkpoint_without_one(make_env, capsys):
     """s3_approach_tightening resumed from a plain S3 checkpoint (which holds the sigmas it
     inherited, no curriculum state) starts at the nearest level, not at the loose end."""
     s3 = make_env(overrides=("stage=s3",))
@@ -90,12 +90,20 @@ def test_the_curriculum_starts_near_the_sigmas_of_a_checkpoint_without_one(make_
     assert tight.rewards.params["swing"]["sigma_p"] == pytest.approx(2.0)  # before the resume
     tight.load_state_dict(s3.state_dict())
     assert tight.curriculum.level == 12
+    assert "starts at level 12 of 18" in capsys.readouterr().out
     assert tight.rewards.params["swing"]["sigma_p"] == pytest.approx(
         s3.rewards.params["swing"]["sigma_p"])
     # an S1 checkpoint (nothing to inherit) leaves the curriculum at its loose start
     after_s1 = make_env(overrides=("stage=s3_approach_tightening",))
     after_s1.load_state_dict({"iteration": 388, "curriculum": None})
     assert after_s1.curriculum.level == 0
+    # an iteration-mode curriculum cannot be placed by sigmas: it says so and starts loose
+    clock = make_env(overrides=("stage=s3_approach_tightening",
+                                "stage.curriculum.mode=iteration"))
+    capsys.readouterr()
+    clock.load_state_dict(s3.state_dict())
+    assert "starts at its loose end" in capsys.readouterr().out
+    assert clock.rewards.params["swing"]["sigma_p"] == pytest.approx(2.0)
 
 
 def test_start_near_picks_the_nearest_level_in_log_space():

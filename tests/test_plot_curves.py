@@ -1,6 +1,7 @@
 """tools/plot_curves.py: chunks joined by step, and branched runs overlaid with --run."""
 
 import gzip
+from pathlib import Path
 
 import pytest
 from torch.utils.tensorboard import SummaryWriter
@@ -75,3 +76,16 @@ def test_a_training_log_is_read_under_the_event_files_tags(load_tool, tmp_path):
     ev = _events(tmp_path / "ev", "Hit/pos_err", [12])
     joined = pc.read_scalars([str(log), ev, str(gz)], ["Hit/pos_err"])["Hit/pos_err"]
     assert joined == [(10, 0.30), (11, 0.28), (12, 12.0), (13, 0.20)]
+
+
+def test_gzipped_event_files_are_read_alone_and_in_a_folder(load_tool, tmp_path):
+    """``tools/device_bg.sh collect`` gzips large event files; they read as the plain ones."""
+    pc = load_tool("plot_curves")
+    (ev,) = (Path(_events(tmp_path / "a", "Hit/pos_err", [1, 2]))).glob("events.out.tfevents.*")
+    gz = tmp_path / "b" / f"L_{ev.name}.gz"
+    gz.parent.mkdir()
+    gz.write_bytes(gzip.compress(ev.read_bytes()))
+    want = [(1, 1.0), (2, 2.0)]
+    assert pc.read_scalars([str(gz)], ["Hit/pos_err"])["Hit/pos_err"] == want
+    assert pc.read_scalars([str(gz.parent)], ["Hit/pos_err"])["Hit/pos_err"] == want
+    assert pc.read_scalars([str(gz.parent)])["Hit/pos_err"] == want  # every tag

@@ -72,6 +72,13 @@ case $cmd in
     if [[ -n $after ]]; then
       [[ -z $resume ]] || { echo "AFTER=$after resumes from its end: give no RESUME"; exit 2; }
       [[ -e $runs/$after.log ]] || { echo "AFTER=$after: no such run in $runs"; exit 2; }
+      for _ in 1 2 3 4 5 6 7 8 9 10; do  # a run started just before may not be up yet
+        [[ -f $runs/$after.rc ]] || alive "$after" && break
+        sleep 0.5
+      done
+      if ! [[ -f $runs/$after.rc ]] && ! alive "$after"; then
+        echo "AFTER=$after: that run is gone without an exit status (stopped or killed)"; exit 2
+      fi
     fi
     if [[ -n $resume ]]; then
       # the run's working directory is not this one's for long (Hydra): an absolute path
@@ -88,16 +95,28 @@ case $cmd in
     # the exit status goes to LABEL.rc once the run ends; the log to LABEL.log. With AFTER, the
     # process first waits for that run's exit status: rc 0 and its model_last.pt, or it gives up
     # with rc 3 (in LABEL.rc, the reason in LABEL.log) and trains nothing.
+    # The rc file is written whole (temp file + rename), so a waiter never reads it half-made; a
+    # run gone without one (stop, kill) ends the wait after three missed looks (6 s) with rc 3.
     AFTER_RC=${after:+$runs/$after.rc} setsid nohup bash -c '
       if [[ -n $AFTER_RC ]]; then
         echo "waiting for ${AFTER_RC%.rc} to end" > "$1.log"
-        while [[ ! -f $AFTER_RC ]]; do sleep 2; done
+        missed=0
+        while [[ ! -s $AFTER_RC ]]; do
+          if pgrep -f "hydra.run.dir=${AFTER_RC%.rc}( |\$)" > /dev/null; then missed=0
+          else missed=$((missed + 1)); fi
+          if (( missed >= 3 )); then
+            echo "AFTER: ${AFTER_RC%.rc} is gone without an exit status (stopped or killed);" \
+              "nothing trained" > "$1.log"; echo 3 > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"; exit
+          fi
+          sleep 2
+        done
         if [[ $(cat "$AFTER_RC") != 0 || ! -f ${AFTER_RC%.rc}/model_last.pt ]]; then
           echo "AFTER: ${AFTER_RC%.rc} ended with rc $(cat "$AFTER_RC") or without model_last.pt;" \
-            "nothing trained" > "$1.log"; echo 3 > "$1.rc"; exit
+            "nothing trained" > "$1.log"; echo 3 > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"; exit
         fi
       fi
-      "$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1; echo $? > "$1.rc"' \
+      "$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1
+      echo $? > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"' \
       "$py" "$runs/$label" "${args[@]}" "$@" < /dev/null > /dev/null 2>&1 &
     echo "started $label (pid $!): stage=$stage, $minutes min, folder $dir, log $runs/$label.log" \
       "${after:+(waits for $after to end, then resumes from its model_last.pt)}"
@@ -134,7 +153,8 @@ case $cmd in
       it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 \
            | awk '{print $3}' || true)  # none yet, or a run that failed before its first
       echo "$label: $state; at iteration ${it:-?}; checkpoint ${ck:-none yet}"
-      grep -E "Hit/success_rate|done:|Error|error:" "$runs/$label.log" 2>/dev/null | tail -2 || true
+      grep -E "Hit/success_rate|done:|Error|error:|^AFTER:" "$runs/$label.log" 2>/dev/null \
+        | tail -2 || true
     done
     if [[ -z ${PACK_LOGS:-} ]]; then  # one file over the tool's 16 MiB would not come back at all
       for label in "$@"; do
@@ -158,11 +178,20 @@ case $cmd in
         echo "packed ${#packed[@]} logs and event files into $dest/logs.tgz"
       fi
     fi
-    for f in "$dest"/*; do  # say so now, not after the call, when the file is simply missing
-      if [[ -f $f ]] && (( $(stat -c %s "$f") > 16777216 )); then
+    # the device tool's limits on what comes back: say so now, not after the call, when files are
+    # simply missing (8 files, 16 MiB each, 64 MiB together)
+    nfiles=0; total=0
+    for f in "$dest"/*; do
+      [[ -f $f ]] || continue
+      size=$(stat -c %s "$f"); nfiles=$((nfiles + 1)); total=$((total + size))
+      if (( size > 16777216 )); then
         echo "warning: $(basename "$f") is over 16 MiB; the device tool will not bring it back"
       fi
     done
+    if (( nfiles > 8 || total > 67108864 )); then
+      echo "warning: $nfiles files, $((total / 1048576)) MiB in $dest; the device tool brings" \
+        "back at most 8 files, 64 MiB together (PACK_LOGS=1 packs the logs)"
+    fi
     ;;
   stop)
     for label in "$@"; do

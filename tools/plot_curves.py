@@ -8,14 +8,18 @@ Runs that branch from one checkpoint are overlaid, one line each, with ``--run L
 
 A path may also be a training log (``*.log`` or ``*.log.gz``: what the run printed, e.g.
 ``tools/device_bg.sh``'s ``train_LABEL.log``), for when the event files were lost: rsl-rl prints
-every scalar it writes, and the log's lines are read back under the same tags.
+every scalar it writes, and the log's lines are read back under the same tags. Event files
+gzipped by ``tools/device_bg.sh collect`` (``*tfevents*.gz``, alone or in a folder) are read too.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gzip
 import re
+import shutil
+import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -81,15 +85,38 @@ def read_scalars(paths: list[str], tags: list[str] | None = None) -> dict[str, l
                 if tags is None or t in tags:
                     out.setdefault(t, {}).update(values)
             continue
-        ev = EventAccumulator(str(p), size_guidance={"scalars": 0})
-        ev.Reload()
-        have = set(ev.Tags()["scalars"])
-        for t in (have if tags is None else tags):
-            out.setdefault(t, {})
-            if t in have:
-                for e in ev.Scalars(t):
-                    out[t][e.step] = e.value
+        for source in _event_sources(Path(p)):
+            with source as ev_path:
+                ev = EventAccumulator(str(ev_path), size_guidance={"scalars": 0})
+                ev.Reload()
+                have = set(ev.Tags()["scalars"])
+                for t in (have if tags is None else tags):
+                    out.setdefault(t, {})
+                    if t in have:
+                        for e in ev.Scalars(t):
+                            out[t][e.step] = e.value
     return {t: sorted(v.items()) for t, v in out.items()}
+
+
+@contextlib.contextmanager
+def _gunzipped(path: Path):
+    """An event file gzipped by ``tools/device_bg.sh collect``, decompressed to a temporary
+    folder for tensorboard's reader (which takes only plain files)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        plain = Path(tmp) / path.name[:-3]
+        with gzip.open(path, "rb") as src, open(plain, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+        yield plain
+
+
+def _event_sources(path: Path) -> list:
+    """Context managers giving what tensorboard's reader takes for ``path``: the path itself (a
+    folder or a plain event file) and each gzipped event file, in name order (the path itself
+    where that is one, or those inside the folder)."""
+    gz = [path] if path.is_file() and path.name.endswith(".gz") else \
+        sorted(path.glob("*tfevents*.gz")) if path.is_dir() else []
+    plain = [] if path.is_file() and path.name.endswith(".gz") else [contextlib.nullcontext(path)]
+    return plain + [_gunzipped(g) for g in gz]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -412,14 +412,25 @@ class BadmintonEnv(VecEnv):
         curriculum state (an S3 one): the curriculum starts at the level nearest the sigmas that
         checkpoint trained with, not at its loose end."""
         got = inherited_sigmas(sd)
-        if got is None or got[0] != self.curriculum.term or self.curriculum.cfg.mode == "iteration":
+        if got is None:  # an S1 checkpoint: nothing to go on from; the loose start is right
             return
-        level = self.curriculum.start_near(got[1]["sigma_p"])
-        now = self.curriculum.sigmas()
+        term, sig = got
+        c = self.curriculum
+        if term != c.term or c.cfg.mode == "iteration":
+            why = (f"its sigmas are of {term!r}, the curriculum's term is {c.term!r}"
+                   if term != c.term else "an iteration-mode curriculum follows the count")
+            print(f"[badminton_rl] {self.stage_name}: the resumed checkpoint has swing sigmas "
+                  f"(sigma_p {sig['sigma_p']:.4g}, sigma_r {sig['sigma_r']:.4g}) but no "
+                  f"curriculum state, and {why}: the curriculum starts at its loose end",
+                  flush=True)
+            return
+        level = c.start_near(sig["sigma_p"])
+        now = c.sigmas()
         self._set_sigmas(now)
         print(f"[badminton_rl] {self.stage_name}: the curriculum starts at level {level} of "
-              f"{self.curriculum.cfg.num_levels} (sigma_p {now['sigma_p']:.4g}), the nearest to "
-              f"the resumed checkpoint's {got[1]['sigma_p']:.4g}", flush=True)
+              f"{c.cfg.num_levels} (sigma_p {now['sigma_p']:.4g}, sigma_r {now['sigma_r']:.4g}),"
+              f" the nearest in sigma_p to the resumed checkpoint's ({sig['sigma_p']:.4g}, "
+              f"{sig['sigma_r']:.4g})", flush=True)
 
     def _inherit(self, sd: dict) -> None:
         """``inherit_sigmas``: the resumed checkpoint's last curriculum sigmas (or the ones it

@@ -98,25 +98,23 @@ case $cmd in
     # The rc file is written whole (temp file + rename), so a waiter never reads it half-made; a
     # run gone without one (stop, kill) ends the wait after three missed looks (6 s) with rc 3.
     AFTER_RC=${after:+$runs/$after.rc} setsid nohup bash -c '
+      log=$1.log; rc_file=$1.rc; other=${AFTER_RC%.rc}
+      finish() { echo "$1" > "$rc_file.tmp"; mv "$rc_file.tmp" "$rc_file"; }
+      give_up() { echo "AFTER: $other $*; nothing trained" > "$log"; finish 3; exit; }
       if [[ -n $AFTER_RC ]]; then
-        echo "waiting for ${AFTER_RC%.rc} to end" > "$1.log"
+        echo "waiting for $other to end" > "$log"
         missed=0
         while [[ ! -s $AFTER_RC ]]; do
-          if pgrep -f "hydra.run.dir=${AFTER_RC%.rc}( |\$)" > /dev/null; then missed=0
+          if pgrep -f "hydra.run.dir=$other( |\$)" > /dev/null; then missed=0
           else missed=$((missed + 1)); fi
-          if (( missed >= 3 )); then
-            echo "AFTER: ${AFTER_RC%.rc} is gone without an exit status (stopped or killed);" \
-              "nothing trained" > "$1.log"; echo 3 > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"; exit
-          fi
+          (( missed < 3 )) || give_up "is gone without an exit status (stopped or killed)"
           sleep 2
         done
-        if [[ $(cat "$AFTER_RC") != 0 || ! -f ${AFTER_RC%.rc}/model_last.pt ]]; then
-          echo "AFTER: ${AFTER_RC%.rc} ended with rc $(cat "$AFTER_RC") or without model_last.pt;" \
-            "nothing trained" > "$1.log"; echo 3 > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"; exit
-        fi
+        [[ $(cat "$AFTER_RC") == 0 && -f $other/model_last.pt ]] \
+          || give_up "ended with rc $(cat "$AFTER_RC") or without model_last.pt"
       fi
-      "$0" -m badminton_rl.train "${@:2}" > "$1.log" 2>&1
-      echo $? > "$1.rc.tmp"; mv "$1.rc.tmp" "$1.rc"' \
+      "$0" -m badminton_rl.train "${@:2}" > "$log" 2>&1
+      finish $?' \
       "$py" "$runs/$label" "${args[@]}" "$@" < /dev/null > /dev/null 2>&1 &
     echo "started $label (pid $!): stage=$stage, $minutes min, folder $dir, log $runs/$label.log" \
       "${after:+(waits for $after to end, then resumes from its model_last.pt)}"

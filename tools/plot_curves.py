@@ -110,13 +110,13 @@ def _gunzipped(path: Path):
 
 
 def _event_sources(path: Path) -> list:
-    """Context managers giving what tensorboard's reader takes for ``path``: the path itself (a
-    folder or a plain event file) and each gzipped event file, in name order (the path itself
-    where that is one, or those inside the folder)."""
-    gz = [path] if path.is_file() and path.name.endswith(".gz") else \
-        sorted(path.glob("*tfevents*.gz")) if path.is_dir() else []
-    plain = [] if path.is_file() and path.name.endswith(".gz") else [contextlib.nullcontext(path)]
-    return plain + [_gunzipped(g) for g in gz]
+    """Context managers giving what tensorboard's reader takes for ``path``: a gzipped event file
+    decompressed; else the path itself (a folder or a plain event file), then each gzipped event
+    file in the folder, in name order."""
+    if path.is_file() and path.name.endswith(".gz"):
+        return [_gunzipped(path)]
+    gz = sorted(path.glob("*tfevents*.gz")) if path.is_dir() else []
+    return [contextlib.nullcontext(path)] + [_gunzipped(g) for g in gz]
 
 
 def main(argv: list[str] | None = None) -> None:

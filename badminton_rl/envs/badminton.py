@@ -27,6 +27,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from badminton_rl.cfgutil import ConfigError
 from badminton_rl.envs.config import EnvConfig
 from badminton_rl.envs.datasets import load_or_generate
 from badminton_rl.envs.hitlog import HitLog
@@ -402,10 +403,8 @@ class BadmintonEnv(VecEnv):
         if self.curriculum is not None and sd.get("curriculum") is not None:
             self.curriculum.load_state_dict(sd["curriculum"])
             self._set_sigmas(self.curriculum.sigmas())
-        elif self.curriculum is None and self._inherit_sigmas:
-            self._inherit(sd)
-        elif self.curriculum is not None and self._inherit_sigmas:
-            self._curriculum_from_inherited(sd)
+        elif self._inherit_sigmas:
+            (self._inherit if self.curriculum is None else self._curriculum_from_inherited)(sd)
 
     def _curriculum_from_inherited(self, sd: dict) -> None:
         """A stage with a curriculum and ``inherit_sigmas`` resumed from a checkpoint without a
@@ -416,15 +415,17 @@ class BadmintonEnv(VecEnv):
             return
         term, sig = got
         c = self.curriculum
-        if term != c.term or c.cfg.mode == "iteration":
-            why = (f"its sigmas are of {term!r}, the curriculum's term is {c.term!r}"
-                   if term != c.term else "an iteration-mode curriculum follows the count")
+        try:
+            if term != c.term:
+                raise ConfigError(f"its sigmas are of {term!r}, the curriculum's term is "
+                                  f"{c.term!r}")
+            level = c.start_near(sig["sigma_p"])
+        except ConfigError as why:
             print(f"[badminton_rl] {self.stage_name}: the resumed checkpoint has swing sigmas "
                   f"(sigma_p {sig['sigma_p']:.4g}, sigma_r {sig['sigma_r']:.4g}) but no "
                   f"curriculum state, and {why}: the curriculum starts at its loose end",
                   flush=True)
             return
-        level = c.start_near(sig["sigma_p"])
         now = c.sigmas()
         self._set_sigmas(now)
         print(f"[badminton_rl] {self.stage_name}: the curriculum starts at level {level} of "

@@ -73,3 +73,28 @@ def test_cli_run_dir_takes_from_iter_on_and_a_newer_last(load_tool, tmp_path, ca
     assert "mean of 3 actors" in capsys.readouterr().out
     with pytest.raises(SystemExit):  # a run folder with one checkpoint in range: refused
         avg.main(["--run-dir", str(run), "--from-iter", "61", "--out", str(out)])
+
+
+def test_cli_last_keeps_the_newest_of_the_run(load_tool, tmp_path, capsys):
+    avg = load_tool("average_actors")
+    run = tmp_path / "run"
+    run.mkdir()
+    for it, fill in ((20, 1.0), (40, 2.0), (60, 3.0), (80, 4.0)):
+        torch.save(_ckpt(fill, it), run / f"model_{it}.pt")
+    out = tmp_path / "mean.pt"
+    assert avg.main(["--run-dir", str(run), "--last", "2", "--out", str(out)]) == 0
+    got = torch.load(out, weights_only=True)
+    assert got["infos"]["graft"]["iters"] == [60, 80]
+    assert torch.allclose(got["actor_state_dict"]["mlp.0.weight"], torch.full((8, 4), 3.5))
+    # a newer model_last.pt is the newest of the window; --from-iter still bounds it below
+    torch.save(_ckpt(9.0, 85), run / "model_last.pt")
+    assert avg.main(["--run-dir", str(run), "--last", "3", "--out", str(out)]) == 0
+    assert torch.load(out, weights_only=True)["infos"]["graft"]["iters"] == [60, 80, 85]
+    assert avg.main(["--run-dir", str(run), "--from-iter", "70", "--last", "3",
+                     "--out", str(out)]) == 0
+    assert torch.load(out, weights_only=True)["infos"]["graft"]["iters"] == [80, 85]
+    capsys.readouterr()
+    for bad in (["--run-dir", str(run), "--last", "1"], ["a.pt", "b.pt", "--last", "2"]):
+        with pytest.raises(SystemExit):
+            avg.main([*bad, "--out", str(out)])
+    assert "--last" in capsys.readouterr().err

@@ -50,6 +50,10 @@ def test_a_detached_run_is_collected_after_its_shell_has_gone(bg_env, tmp_path, 
            for f in ("model_2.pt", "model_last.pt")]
     w = "mlp.0.weight"
     assert torch.allclose(mean["actor_state_dict"][w], (two[0][w] + two[1][w]) / 2)
+    # AVERAGE_LAST=K: the newest K of the run's checkpoints (a window that moves with the run)
+    said = _bg("collect", "10", "A", env=dict(env, OUT=str(tmp_path / "last"), AVERAGE_LAST="3"))
+    last3 = torch.load(tmp_path / "last" / "A_mean.pt", map_location="cpu", weights_only=True)
+    assert "mean of 3 actors" in said and last3["infos"]["graft"]["iters"] == [1, 2, 3], said
     assert list(out.glob("A_events.out.tfevents.*")) and (out / "train_A.log").is_file()
     # the log holds what the events hold (tools/plot_curves.py reads it when events are lost)
     pc = load_tool("plot_curves")

@@ -17,7 +17,10 @@ other checkpoints' stage records and grafts, which ``python -m badminton_rl.expo
 a policy's metadata.
 
 ``--run-dir DIR --from-iter N`` takes DIR's ``model_<it>.pt`` with it >= N (and ``model_last.pt``
-when its iteration is newer than all of them).
+when its iteration is newer than all of them); ``--last K`` then keeps the newest K of those. A
+mean over a run that is still climbing pulls the policy back toward its early actors (the 2 h
+line's 87 actors from 4700 to 6414 scored 39.8 % against the last one's 64.3 %: TRAINING.md "The
+2 h line's S3"), so ``--last`` averages a window that moves with the run.
 """
 
 from __future__ import annotations
@@ -78,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("checkpoints", nargs="*", help="checkpoints to average (two or more)")
     ap.add_argument("--run-dir", help="take the run folder's model_<it>.pt instead")
     ap.add_argument("--from-iter", type=int, default=0, help="with --run-dir: it >= this")
+    ap.add_argument("--last", type=int, default=None,
+                    help="with --run-dir: only the newest LAST of those checkpoints")
     ap.add_argument("--out", required=True, help="where to write the averaged checkpoint")
     args = ap.parse_args(argv)
     paths = [Path(p) for p in args.checkpoints]
@@ -85,6 +90,12 @@ def main(argv: list[str] | None = None) -> int:
         if paths:
             ap.error("give checkpoints or --run-dir, not both")
         paths = run_checkpoints(Path(args.run_dir), args.from_iter)
+        if args.last is not None:  # load no more than the window (a long run has ~100)
+            paths = paths[-args.last:]
+    elif args.last is not None:
+        ap.error("--last needs --run-dir")
+    if args.last is not None and args.last < 2:
+        ap.error(f"--last must be at least 2 (a mean of two or more), got {args.last}")
     try:
         ckpts = [load_checkpoint(p) for p in paths]
         if args.run_dir:
@@ -94,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
                 if not ckpts or int(ck.get("iter", 0)) > max(int(c.get("iter", 0)) for c in ckpts):
                     paths.append(last)
                     ckpts.append(ck)
+            if args.last is not None:
+                paths, ckpts = paths[-args.last:], ckpts[-args.last:]
         out = mean_of(ckpts)
     except (CheckpointError, ValueError) as exc:
         ap.error(str(exc))

@@ -30,6 +30,8 @@
 #   the run's actors in its checkpoints from iteration N on (tools/average_actors.py; one
 #   checkpoint alone is no mean, and then none is written): the deterministic policy swings
 #   between checkpoints, and a mean along the run smooths it (TRAINING.md, "S3, run 13").
+#   AVERAGE_LAST=K (alone or with AVERAGE_FROM) averages only the newest K of those: on a run
+#   still climbing, a mean from a fixed iteration lags it (TRAINING.md, "The 2 h line's S3").
 #   KEEP_ITER=N also copies each run's model_N.pt, if it has one, as $OUT/LABEL_model_N.pt (a
 #   checkpoint for a comparison at equal compute, TRAINING.md "The curriculum ablations").
 #   PACK_LOGS=1 packs the copied logs and events into one $OUT/logs.tgz: the device tool brings
@@ -144,9 +146,10 @@ case $cmd in
       if [[ -n ${KEEP_ITER:-} && -f $dir/model_$KEEP_ITER.pt ]]; then
         cp "$dir/model_$KEEP_ITER.pt" "$dest/${label}_model_$KEEP_ITER.pt"
       fi
-      if [[ -n ${AVERAGE_FROM:-} && -d $dir ]]; then
-        "$py" tools/average_actors.py --run-dir "$dir" --from-iter "$AVERAGE_FROM" \
-          --out "$dest/${label}_mean.pt" 2>&1 | tail -1 || true
+      if [[ -n ${AVERAGE_FROM:-}${AVERAGE_LAST:-} && -d $dir ]]; then
+        "$py" tools/average_actors.py --run-dir "$dir" --from-iter "${AVERAGE_FROM:-0}" \
+          ${AVERAGE_LAST:+--last "$AVERAGE_LAST"} --out "$dest/${label}_mean.pt" 2>&1 \
+          | tail -1 || true
       fi
       it=$(grep -o "Learning iteration [0-9]*" "$runs/$label.log" 2>/dev/null | tail -1 \
            | awk '{print $3}' || true)  # none yet, or a run that failed before its first

@@ -66,7 +66,8 @@ case $cmd in
     label=${1:?label}; stage=${2:?stage}; minutes=${3:?minutes}; resume=${4:-}
     shift $(( $# >= 4 ? 4 : $# ))
     if [[ $device == cuda* ]]; then
-      test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
+      test -f /tmp/site/.ready \
+        || { echo "packages not staged (run each .device part's stage.sh first)"; exit 2; }
     fi
     dir=$runs/$label
     if [[ -e $dir ]]; then echo "$dir exists: another label, or collect/stop that run"; exit 2; fi

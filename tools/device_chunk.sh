@@ -18,7 +18,8 @@ shift $(( $# >= 3 ? 3 : $# ))
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1
 device=${DEVICE:-cuda}; py=${PYTHON:-python}  # DEVICE=cpu PYTHON=.venv/bin/python: a local dry run
 if [[ $device == cuda* ]]; then
-  test -f /tmp/site/.ready || { echo "packages not staged (run the three stage.sh calls first)"; exit 2; }
+  test -f /tmp/site/.ready \
+    || { echo "packages not staged (run each .device part's stage.sh first)"; exit 2; }
 fi
 label=${LABEL:-$stage}
 run=/tmp/runs/${label}_$(date +%H%M%S)

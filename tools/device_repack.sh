@@ -23,7 +23,7 @@ for k in 0 1 2; do
 done
 rm -rf "$dev/s0" "$dev/s1"; mkdir -p "$dev/s0" "$dev/s1"
 for s in s0 s1; do cp -l "$dev/p0/stage.sh" "$dev/$s/"; done
-size() { du -cb "$@" | tail -1 | cut -f1; }
+size() { find "$@" -type f -printf '%s\n' | awk '{t += $1} END {print t + 0}'; }  # bytes of files
 # largest first into s0 while it stays under the cap; the rest into s1
 find "$dev"/p[012] -type f ! -name stage.sh -printf '%s %p\n' | sort -rn |
 while read -r bytes f; do
@@ -38,7 +38,7 @@ done
 cd "$root"
 tree=$(git ls-files -co --exclude-standard -z | grep -zv -e '^checkpoints/.*\.pt$' \
   -e '^policies/target_known/policy\.' -e '^policies/target_known/checkpoint\.pt$' |
-  xargs -0 -r du -cb 2>/dev/null | tail -1 | cut -f1)
+  xargs -0 -r stat -c %s 2>/dev/null | awk '{t += $1} END {print t + 0}')
 ckpt=${RESUME:-$(ls -S checkpoints/*.pt 2>/dev/null | head -1 || true)}
 cache=$(ls .device/warpcache_*.tar.xz 2>/dev/null | head -1 || true)
 s0=$(( tree + $(size "$dev/s0") ))

@@ -38,7 +38,7 @@ done
 cd "$root"
 tree=$(git ls-files -co --exclude-standard -z | grep -zv -e '^checkpoints/.*\.pt$' \
   -e '^policies/target_known/policy\.' -e '^policies/target_known/checkpoint\.pt$' |
-  xargs -0 -r stat -c %s 2>/dev/null | awk '{t += $1} END {print t + 0}')
+  xargs -0 -r stat -c %s 2>/dev/null | awk '{t += $1} END {print t + 0}') || true  # moved out: 0
 ckpt=${RESUME:-$(ls -S checkpoints/*.pt 2>/dev/null | head -1 || true)}
 cache=$(ls .device/warpcache_*.tar.xz 2>/dev/null | head -1 || true)
 s0=$(( tree + $(size "$dev/s0") ))

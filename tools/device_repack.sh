@@ -25,9 +25,10 @@ rm -rf "$dev/s0" "$dev/s1"; mkdir -p "$dev/s0" "$dev/s1"
 for s in s0 s1; do cp -l "$dev/p0/stage.sh" "$dev/$s/"; done
 size() { find "$@" -type f -printf '%s\n' | awk '{t += $1} END {print t + 0}'; }  # bytes of files
 # largest first into s0 while it stays under the cap; the rest into s1
+used=$(size "$dev/s0")  # bytes in s0 so far (its stage.sh)
 find "$dev"/p[012] -type f ! -name stage.sh -printf '%s %p\n' | sort -rn |
 while read -r bytes f; do
-  to=s1; (( $(size "$dev/s0") + bytes > cap )) || to=s0
+  to=s1; (( used + bytes > cap )) || { to=s0; used=$(( used + bytes )); }
   cp -l "$f" "$dev/$to/"
 done
 want=(warpso.xz.00 warpso.xz.01 warpso.xz.02 warp_py.tar.xz)
